@@ -1,0 +1,38 @@
+# Everything a user needs on a fresh machine: `make demo` and `make test`.
+# Both build the virtualenv in .venv and reuse it while pyproject.toml is unchanged.
+
+# pyenv machines need the version named; elsewhere python3.12 is simply on PATH.
+export PYENV_VERSION ?= $(shell pyenv versions --bare 2>/dev/null | grep -m1 '^3\.12')
+PYTHON ?= python3.12
+VENV := .venv
+STAMP := $(VENV)/.installed
+
+# Offscreen rendering through EGL (Mesa llvmpipe on CPU machines, the driver on GPU machines).
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+export HF_HUB_DISABLE_XET ?= 1
+export TOKENIZERS_PARALLELISM ?= false
+
+PYTEST_ARGS ?=
+
+.PHONY: venv test demo bench clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install -q --upgrade pip
+	$(VENV)/bin/python -m pip install -q -e '.[test]'
+	@touch $@
+
+test: $(STAMP)
+	$(VENV)/bin/python -m pytest -q $(PYTEST_ARGS)
+
+demo: $(STAMP)
+	$(VENV)/bin/python examples/demo.py
+
+bench: $(STAMP)
+	$(VENV)/bin/python benchmarks/train_step.py
+
+clean:
+	rm -rf $(VENV) outputs

@@ -1,0 +1,1 @@
+"""DINOv3 diffusion policy plugin for LeRobot."""
