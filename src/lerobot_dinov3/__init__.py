@@ -1,1 +1,10 @@
-"""DINOv3 diffusion policy plugin for LeRobot."""
+"""DINOv3 vision encoders for LeRobot diffusion policies.
+
+LeRobot imports this package (through the `lerobot_policy_dinov3` shim) at the start of every script, so
+it only registers config classes; models, simulators and converters are imported when used.
+"""
+
+from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
+
+__all__ = ["DiffusionDinov3Config"]
+__version__ = "0.1.0"

@@ -1,0 +1,165 @@
+"""Configuration of the `diffusion_dinov3` policy: LeRobot's Diffusion Policy with a swappable vision encoder.
+
+Defaults are the DINOv3-Diffusion-Policy study's appendix configuration (Diffusion Policy's CNN recipe with
+the small U-Net), not LeRobot's diffusion defaults. Every parent field keeps its meaning and CLI flag;
+the new fields are `vision_encoder`, `encoder_regime`, `pretrained_encoder`, `encoder_lr_scale`,
+`finetune_last_n_blocks`, `encoder_input_size`, `dinov3_pooling` and the EMA settings.
+
+This module is imported at the start of every LeRobot script, so it must stay free of torch-heavy imports.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerobot.configs import PreTrainedConfig
+from lerobot.optim import AdamWConfig
+from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+
+from lerobot_dinov3.policy.dinov3_architectures import DINOV3_ARCHITECTURES
+
+RESNET_ENCODERS = ("resnet18",)
+VISION_ENCODERS = (*DINOV3_ARCHITECTURES, *RESNET_ENCODERS)
+ENCODER_REGIMES = ("scratch", "frozen", "finetune")
+DINOV3_POOLINGS = ("cls", "spatial_softmax")
+
+# torchvision's ImageNet-1k weights, fetched by torchvision itself (into $TORCH_HOME).
+TORCHVISION_IMAGENET = "torchvision:IMAGENET1K_V1"
+
+
+def default_pretrained_encoder(vision_encoder: str) -> str:
+    if vision_encoder in DINOV3_ARCHITECTURES:
+        return DINOV3_ARCHITECTURES[vision_encoder]["hub_id"]
+    return TORCHVISION_IMAGENET
+
+
+@PreTrainedConfig.register_subclass("diffusion_dinov3")
+@dataclass
+class DiffusionDinov3Config(DiffusionConfig):
+    """Diffusion Policy (FiLM U-Net, DDPM/DDIM) conditioned on DINOv3 or ResNet-18 image features.
+
+    Args (beyond `DiffusionConfig`):
+        vision_encoder: `dinov3_vits16` (ViT-S/16), `dinov3_vits16plus`, `dinov3_vitb16`, `dinov3_vitl16`,
+            or `resnet18` (robomimic's ResNet-18: GroupNorm, SpatialSoftmax(32), Linear to 64 per camera).
+        encoder_regime: `scratch` (random init, all trained), `frozen` (pretrained, never updated, always in
+            eval mode, no gradient), or `finetune` (pretrained, trained end to end).
+        pretrained_encoder: where `frozen`/`finetune` read weights: a Hub id or a local directory
+            (a transformers DINOv3 checkpoint; for ResNet-18 a directory or Hub repo holding a torchvision-layout
+            `model.safetensors`), or `torchvision:IMAGENET1K_V1` for torchvision's own ImageNet weights.
+            None picks the default for `vision_encoder`. Ignored by `scratch`.
+        encoder_lr_scale: learning-rate multiplier for the pretrained backbone in `finetune` (Diffusion Policy's
+            encoder ablation used 0.1). The new heads and the U-Net always use `optimizer_lr`.
+        finetune_last_n_blocks: ViT only; with `finetune`, train only the last N transformer blocks (and the
+            final norm). 0 trains all blocks.
+        encoder_input_size: ViT only; None feeds the crop at its native size (a 76 px crop is a 4x4 patch
+            grid), otherwise the crop is resized to this many pixels (a multiple of 16, e.g. 224).
+        dinov3_pooling: `cls` (the normalised CLS token, as Diffusion Policy uses ViT features) or
+            `spatial_softmax` (patch-token grid -> SpatialSoftmax -> Linear, mirroring the ResNet head).
+        encoder_architecture: filled in automatically with the pretrained checkpoint's architecture (JSON), so a
+            saved policy is rebuilt without contacting the Hub.
+        use_ema: keep an exponential moving average of the weights (Diffusion Policy's schedule); the EMA weights
+            are the ones used for inference in eval mode, evaluated by lerobot-eval and saved with the policy.
+    """
+
+    # Diffusion Policy's windows: 2 observations, 16 predicted actions, 8 executed.
+    horizon: int = 16
+    n_action_steps: int = 8
+
+    # robomimic's 84 px images, random 76 px crop at train time, centre crop at eval.
+    crop_shape: tuple[int, int] | None = (76, 76)
+    crop_is_random: bool = True
+    # LeRobot's own torchvision download is never used; pretrained weights go through `pretrained_encoder`.
+    pretrained_backbone_weights: str | None = None
+    use_group_norm: bool = True
+
+    # The study's small U-Net (Diffusion Policy's default is [512, 1024, 2048] / 128).
+    down_dims: tuple[int, ...] = (128, 256, 512)
+    diffusion_step_embed_dim: int = 64
+
+    vision_encoder: str = "dinov3_vits16"
+    encoder_regime: str = "finetune"
+    pretrained_encoder: str | None = None
+    encoder_lr_scale: float = 1.0
+    finetune_last_n_blocks: int = 0
+    encoder_input_size: int | None = None
+    dinov3_pooling: str = "cls"
+    encoder_architecture: str | None = None
+
+    use_ema: bool = True
+    ema_power: float = 0.75
+    ema_inv_gamma: float = 1.0
+    ema_min_decay: float = 0.0
+    ema_max_decay: float = 0.9999
+    ema_update_after_step: int = 0
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.vision_encoder not in VISION_ENCODERS:
+            raise ValueError(
+                f"Unknown vision_encoder {self.vision_encoder!r}. "
+                f"Choose one of: {', '.join(VISION_ENCODERS)} (e.g. --policy.vision_encoder=dinov3_vits16)."
+            )
+        if self.encoder_regime not in ENCODER_REGIMES:
+            raise ValueError(
+                f"Unknown encoder_regime {self.encoder_regime!r}. "
+                f"Choose one of: {', '.join(ENCODER_REGIMES)} (e.g. --policy.encoder_regime=frozen)."
+            )
+        if self.dinov3_pooling not in DINOV3_POOLINGS:
+            raise ValueError(
+                f"Unknown dinov3_pooling {self.dinov3_pooling!r}. Choose one of: {', '.join(DINOV3_POOLINGS)}."
+            )
+        if self.pretrained_backbone_weights is not None:
+            raise ValueError(
+                "pretrained_backbone_weights is LeRobot's torchvision download and is not used by diffusion_dinov3; "
+                "pass --policy.encoder_regime=frozen|finetune with --policy.pretrained_encoder=... instead."
+            )
+        if self.pretrained_encoder is None:
+            self.pretrained_encoder = default_pretrained_encoder(self.vision_encoder)
+        if self.encoder_lr_scale <= 0:
+            raise ValueError(f"encoder_lr_scale must be > 0, got {self.encoder_lr_scale}.")
+        if self.finetune_last_n_blocks < 0:
+            raise ValueError(f"finetune_last_n_blocks must be >= 0, got {self.finetune_last_n_blocks}.")
+        if self.finetune_last_n_blocks and not self.is_vit:
+            raise ValueError(
+                "finetune_last_n_blocks applies to the DINOv3 ViT encoders only; "
+                f"vision_encoder={self.vision_encoder!r} has no transformer blocks. Leave it at 0."
+            )
+        if self.encoder_input_size is not None and (
+            self.encoder_input_size <= 0 or self.encoder_input_size % 16 != 0
+        ):
+            raise ValueError(
+                f"encoder_input_size must be a positive multiple of the 16 px patch size (e.g. 224), "
+                f"got {self.encoder_input_size}; use null to feed the crop at its native size."
+            )
+        if not 0.0 <= self.ema_min_decay <= self.ema_max_decay <= 1.0:
+            raise ValueError("EMA decays must satisfy 0 <= ema_min_decay <= ema_max_decay <= 1.")
+
+    @property
+    def is_vit(self) -> bool:
+        return self.vision_encoder in DINOV3_ARCHITECTURES
+
+    @property
+    def uses_pretrained_encoder(self) -> bool:
+        return self.encoder_regime != "scratch"
+
+    def get_optimizer_preset(self) -> AdamWConfig:
+        # Diffusion Policy trains with AdamW (LeRobot's diffusion preset is plain Adam).
+        return AdamWConfig(
+            lr=self.optimizer_lr,
+            betas=self.optimizer_betas,
+            eps=self.optimizer_eps,
+            weight_decay=self.optimizer_weight_decay,
+        )
+
+    def validate_features(self) -> None:
+        if self.crop_shape is not None and self.resize_shape is None:
+            for key, feature in self.image_features.items():
+                _, height, width = feature.shape
+                if self.crop_shape[0] > height or self.crop_shape[1] > width:
+                    raise ValueError(
+                        f"crop_shape {list(self.crop_shape)} is larger than the images of {key!r} "
+                        f"({height}x{width}). Pass --policy.crop_shape='[h,w]' with h <= {height} and "
+                        f"w <= {width} (Diffusion Policy crops 84 px robomimic images to 76 and 96 px Push-T "
+                        "images to 84), or --policy.crop_shape=null to disable cropping."
+                    )
+        super().validate_features()

@@ -1,0 +1,148 @@
+"""`diffusion_dinov3`: LeRobot's Diffusion Policy with our camera encoders and Diffusion Policy's EMA.
+
+Everything but the encoder is LeRobot's: the FiLM U-Net, the noise schedulers, the loss, the observation
+and action queues. `DiffusionDinov3Model` only replaces how `rgb_encoder` is built (LeRobot's constructor
+has no hook for it); `DiffusionDinov3Policy` adds the EMA copy, regime-aware optimizer groups, and loads
+a saved policy without contacting the Hub for encoder weights it is about to overwrite.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from pathlib import Path
+
+import torch
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies.diffusion import modeling_diffusion as md
+from lerobot.policies.pretrained import PreTrainedPolicy
+from torch import Tensor, nn
+
+from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
+from lerobot_dinov3.policy.ema import EmaCopy
+from lerobot_dinov3.policy.vision_encoders import make_camera_encoders
+
+
+class DiffusionDinov3Model(md.DiffusionModel):
+    """LeRobot's `DiffusionModel` with `rgb_encoder` built by `make_camera_encoders`."""
+
+    def __init__(self, config: DiffusionDinov3Config, load_encoder_weights: bool = True):
+        nn.Module.__init__(self)
+        self.config = config
+
+        global_cond_dim = config.robot_state_feature.shape[0]
+        if config.image_features:
+            num_cameras = len(config.image_features)
+            separate = config.use_separate_rgb_encoder_per_camera
+            encoders = make_camera_encoders(config, num_cameras if separate else 1, load_encoder_weights)
+            self.rgb_encoder = nn.ModuleList(encoders) if separate else encoders[0]
+            global_cond_dim += encoders[0].feature_dim * num_cameras
+        if config.env_state_feature:
+            global_cond_dim += config.env_state_feature.shape[0]
+
+        self.unet = md.DiffusionConditionalUnet1d(config, global_cond_dim=global_cond_dim * config.n_obs_steps)
+        if config.compile_model:
+            self.unet = torch.compile(self.unet, mode=config.compile_mode)
+
+        self.noise_scheduler = md._make_noise_scheduler(
+            config.noise_scheduler_type,
+            num_train_timesteps=config.num_train_timesteps,
+            beta_start=config.beta_start,
+            beta_end=config.beta_end,
+            beta_schedule=config.beta_schedule,
+            clip_sample=config.clip_sample,
+            clip_sample_range=config.clip_sample_range,
+            prediction_type=config.prediction_type,
+        )
+        self.num_inference_steps = config.num_inference_steps or self.noise_scheduler.config.num_train_timesteps
+
+    def camera_encoders(self) -> list[nn.Module]:
+        if not self.config.image_features:
+            return []
+        return list(self.rgb_encoder) if isinstance(self.rgb_encoder, nn.ModuleList) else [self.rgb_encoder]
+
+
+class DiffusionDinov3Policy(md.DiffusionPolicy):
+    config_class = DiffusionDinov3Config
+    name = "diffusion_dinov3"
+
+    def __init__(self, config: DiffusionDinov3Config, load_encoder_weights: bool | None = None, **kwargs):
+        """`load_encoder_weights=None` reads pretrained encoder weights only for a new policy: when
+        `config.pretrained_path` is set (lerobot-eval, --policy.path, --resume) the checkpoint provides them."""
+        PreTrainedPolicy.__init__(self, config)
+        config.validate_features()
+        self.config = config
+        self._queues = None
+        if load_encoder_weights is None:
+            load_encoder_weights = config.pretrained_path is None
+        self.diffusion = DiffusionDinov3Model(config, load_encoder_weights=load_encoder_weights)
+        self.ema = (
+            EmaCopy(
+                self.diffusion,
+                power=config.ema_power,
+                inv_gamma=config.ema_inv_gamma,
+                min_decay=config.ema_min_decay,
+                max_decay=config.ema_max_decay,
+                update_after_step=config.ema_update_after_step,
+            )
+            if config.use_ema
+            else None
+        )
+        self.reset()
+
+    # ---- training ------------------------------------------------------------------------------------
+
+    def get_optim_params(self) -> list[dict]:
+        """Trainable parameters only (a frozen encoder is not in the optimizer); in `finetune` the pretrained
+        backbone gets its own group at `optimizer_lr * encoder_lr_scale`."""
+        backbone_ids = set()
+        if self.config.encoder_regime == "finetune":
+            for encoder in self.diffusion.camera_encoders():
+                backbone_ids.update(id(p) for p in encoder.pretrained_parameters())
+        trainable = [p for p in self.diffusion.parameters() if p.requires_grad]
+        groups = [{"params": [p for p in trainable if id(p) not in backbone_ids]}]
+        backbone = [p for p in trainable if id(p) in backbone_ids]
+        if backbone:
+            groups.append({"params": backbone, "lr": self.config.optimizer_lr * self.config.encoder_lr_scale})
+        return groups
+
+    def update(self) -> None:
+        """Called by lerobot-train after every optimizer step: one EMA step."""
+        if self.ema is not None:
+            self.ema.update(self.diffusion)
+
+    # ---- inference -----------------------------------------------------------------------------------
+
+    @contextmanager
+    def _inference_weights(self):
+        """In eval mode the EMA copy stands in for the trained model (what Diffusion Policy evaluates)."""
+        if self.ema is None or self.training:
+            yield
+            return
+        trained = self._modules["diffusion"]
+        self._modules["diffusion"] = self.ema.model
+        try:
+            yield
+        finally:
+            self._modules["diffusion"] = trained
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], noise: Tensor | None = None) -> Tensor:
+        with self._inference_weights():
+            return super().predict_action_chunk(batch, noise=noise)
+
+    # ---- loading -------------------------------------------------------------------------------------
+
+    @classmethod
+    def from_pretrained(cls, pretrained_name_or_path: str | Path, *, config: PreTrainedConfig | None = None,
+                        **kwargs):  # fmt: skip
+        """Load a saved policy; its encoder weights come from the checkpoint, never from `pretrained_encoder`."""
+        hub_kwargs = {
+            k: kwargs[k]
+            for k in ("force_download", "resume_download", "proxies", "token", "cache_dir",
+                      "local_files_only", "revision")
+            if k in kwargs
+        }  # fmt: skip
+        if config is None:
+            config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **hub_kwargs)
+        kwargs.setdefault("load_encoder_weights", False)
+        return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)

@@ -1,0 +1,198 @@
+"""The encoder seam: one module per camera that maps ImageNet-normalised images to a feature vector.
+
+`CameraEncoder` = crop (random per sample at train time, centre at eval, as robomimic's CropRandomizer)
+-> backbone features. The backbone is either a DINOv3 ViT (`Dinov3Features`) or LeRobot's own ResNet-18
+encoder (`DiffusionRgbEncoder`: trunk -> SpatialSoftmax -> Linear). The regime decides what trains:
+`frozen` keeps the pretrained part in eval mode under no_grad, whatever `policy.train()` says.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+from lerobot.policies.diffusion import modeling_diffusion as md
+from torch import Tensor, nn
+
+from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
+from lerobot_dinov3.policy.dinov3_architectures import DINOV3_ARCHITECTURES
+from lerobot_dinov3.policy.pretrained_encoders import (
+    architecture_to_json,
+    dinov3_config,
+    load_dinov3,
+    load_resnet18_trunk,
+)
+
+
+class RandomOrCenterCrop(nn.Module):
+    """Crop (N, C, H, W) to `size`: an independent random offset per image in train mode, centre in eval."""
+
+    def __init__(self, size: tuple[int, int], random: bool):
+        super().__init__()
+        self.size = tuple(size)
+        self.random = random
+
+    def forward(self, x: Tensor) -> Tensor:
+        (h, w), (height, width) = self.size, x.shape[-2:]
+        if (h, w) == (height, width):
+            return x
+        if not (self.training and self.random):
+            top, left = (height - h) // 2, (width - w) // 2
+            return x[..., top : top + h, left : left + w]
+        n = x.shape[0]
+        top = torch.randint(0, height - h + 1, (n, 1), device=x.device)
+        left = torch.randint(0, width - w + 1, (n, 1), device=x.device)
+        rows = (top + torch.arange(h, device=x.device))[:, None, :, None]
+        cols = (left + torch.arange(w, device=x.device))[:, None, None, :]
+        batch = torch.arange(n, device=x.device)[:, None, None, None]
+        channels = torch.arange(x.shape[1], device=x.device)[None, :, None, None]
+        return x[batch, channels, rows, cols]
+
+
+class Dinov3Features(nn.Module):
+    """DINOv3 ViT -> one vector per image: the CLS token, or a SpatialSoftmax over the patch-token grid."""
+
+    def __init__(self, vit: nn.Module, config: DiffusionDinov3Config, crop_hw: tuple[int, int]):
+        super().__init__()
+        self.vit = vit
+        # The mask token is only used for masked-image pretraining; left trainable it would never get a
+        # gradient, which DistributedDataParallel rejects.
+        self.vit.embeddings.mask_token.requires_grad_(False)
+        self.input_size = config.encoder_input_size
+        self.pooling = config.dinov3_pooling
+        hidden, patch = vit.config.hidden_size, vit.config.patch_size
+        side_h, side_w = (self.input_size, self.input_size) if self.input_size else crop_hw
+        self.grid = (side_h // patch, side_w // patch)
+        self.prefix_tokens = 1 + vit.config.num_register_tokens
+        if self.pooling == "cls":
+            self.head = None
+            self.feature_dim = hidden
+        else:
+            keypoints = config.spatial_softmax_num_keypoints
+            self.head = nn.Sequential(
+                md.SpatialSoftmax((hidden, *self.grid), num_kp=keypoints),
+                nn.Flatten(),
+                nn.Linear(2 * keypoints, 2 * keypoints),
+                nn.ReLU(),
+            )
+            self.feature_dim = 2 * keypoints
+
+    def backbone_features(self, x: Tensor) -> Tensor:
+        if self.input_size:
+            x = F.interpolate(x, size=(self.input_size, self.input_size), mode="bilinear", align_corners=False)
+        tokens = self.vit(pixel_values=x).last_hidden_state
+        if self.head is None:
+            return tokens[:, 0]
+        patches = tokens[:, self.prefix_tokens :]
+        return patches.transpose(1, 2).reshape(x.shape[0], -1, *self.grid)
+
+    def head_features(self, features: Tensor) -> Tensor:
+        return features if self.head is None else self.head(features)
+
+    @property
+    def pretrained_module(self) -> nn.Module:
+        return self.vit
+
+    def trainable_blocks(self, last_n: int) -> list[nn.Module]:
+        """The modules that `finetune_last_n_blocks=last_n` trains: the last N blocks and the final norm."""
+        return [*self.vit.model.layer[-last_n:], self.vit.norm]
+
+
+class Resnet18Features(nn.Module):
+    """LeRobot's ResNet-18 encoder (trunk -> SpatialSoftmax(32) -> Linear(64) -> ReLU), cropping done by us."""
+
+    def __init__(self, config: DiffusionDinov3Config):
+        super().__init__()
+        # LeRobot's encoder crops itself; we build it with the crop geometry (for its dry run) and then turn
+        # its crop off, so train/eval cropping has one implementation (per-sample, in CameraEncoder).
+        self.encoder = md.DiffusionRgbEncoder(config)
+        self.encoder.do_crop = False
+        self.feature_dim = self.encoder.feature_dim
+
+    def backbone_features(self, x: Tensor) -> Tensor:
+        return self.encoder.backbone(x)
+
+    def head_features(self, features: Tensor) -> Tensor:
+        pooled = torch.flatten(self.encoder.pool(features), start_dim=1)
+        return self.encoder.relu(self.encoder.out(pooled))
+
+    @property
+    def pretrained_module(self) -> nn.Module:
+        return self.encoder.backbone
+
+
+class CameraEncoder(nn.Module):
+    """Crop -> backbone -> head for one camera, with the regime's rules on what trains."""
+
+    def __init__(self, features: nn.Module, config: DiffusionDinov3Config, crop: nn.Module | None):
+        super().__init__()
+        self.crop = crop
+        self.features = features
+        self.feature_dim = features.feature_dim
+        self.frozen = config.encoder_regime == "frozen"
+        if self.frozen:
+            features.pretrained_module.requires_grad_(False)
+        elif config.encoder_regime == "finetune" and config.finetune_last_n_blocks:
+            features.pretrained_module.requires_grad_(False)
+            for block in features.trainable_blocks(config.finetune_last_n_blocks):
+                block.requires_grad_(True)
+            if hasattr(features.pretrained_module, "embeddings"):
+                features.pretrained_module.embeddings.mask_token.requires_grad_(False)
+
+    def train(self, mode: bool = True) -> CameraEncoder:
+        super().train(mode)
+        if self.frozen:
+            # lerobot-train calls policy.train() before every step; a frozen encoder must stay a fixed
+            # function (no BatchNorm statistic drift, no DINOv3 RoPE rescale augmentation).
+            self.features.pretrained_module.eval()
+        return self
+
+    def pretrained_parameters(self) -> list[nn.Parameter]:
+        return list(self.features.pretrained_module.parameters())
+
+    def forward(self, x: Tensor) -> Tensor:
+        if self.crop is not None:
+            x = self.crop(x)
+        if self.frozen:
+            with torch.no_grad():
+                backbone = self.features.backbone_features(x)
+        else:
+            backbone = self.features.backbone_features(x)
+        return self.features.head_features(backbone)
+
+
+def _crop_hw(config: DiffusionDinov3Config) -> tuple[int, int]:
+    if config.crop_shape is not None:
+        return tuple(config.crop_shape)
+    shape = next(iter(config.image_features.values())).shape
+    return tuple(config.resize_shape or shape[1:])
+
+
+def _build_dinov3(config: DiffusionDinov3Config, load_weights: bool) -> nn.Module:
+    from transformers import DINOv3ViTModel
+
+    if config.uses_pretrained_encoder and load_weights:
+        vit = load_dinov3(config.pretrained_encoder)
+        config.encoder_architecture = architecture_to_json(vit.config)
+        return vit
+    if config.uses_pretrained_encoder and config.encoder_architecture:
+        # A saved policy: its weights come from model.safetensors, the geometry from its own config.
+        return DINOv3ViTModel(dinov3_config(json.loads(config.encoder_architecture)))
+    return DINOv3ViTModel(dinov3_config(DINOV3_ARCHITECTURES[config.vision_encoder]["config"]))
+
+
+def make_camera_encoders(config: DiffusionDinov3Config, n: int, load_weights: bool) -> list[CameraEncoder]:
+    """`n` independent encoders (one per camera), reading pretrained weights once."""
+    crop = RandomOrCenterCrop(config.crop_shape, config.crop_is_random) if config.crop_shape else None
+    if config.is_vit:
+        features = Dinov3Features(_build_dinov3(config, load_weights), config, _crop_hw(config))
+    else:
+        features = Resnet18Features(config)
+        if config.uses_pretrained_encoder and load_weights:
+            load_resnet18_trunk(
+                features.pretrained_module, config.pretrained_encoder, keep_batchnorm=not config.use_group_norm
+            )
+    first = CameraEncoder(features, config, crop)
+    return [first] + [copy.deepcopy(first) for _ in range(n - 1)]
