@@ -1,0 +1,99 @@
+"""Shared fixtures: tiny pretrained encoders saved the way users get them, and a tiny robomimic-shaped dataset.
+
+Nothing here touches the network: the "pretrained" encoders are random models written to a temp
+directory and loaded back through the same `from_pretrained` path a Hub id takes.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(os.environ.get("VIRTUAL_ENV", REPO / ".venv")) / "bin"
+
+
+def lerobot_script(name: str) -> str:
+    """Path of a real console script (lerobot-train, lerobot-eval, accelerate) in this venv."""
+    path = BIN / name
+    if not path.exists():
+        import shutil
+
+        found = shutil.which(name)
+        assert found, f"console script {name} not found"
+        return found
+    return str(path)
+
+
+def subprocess_env(**extra: str) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(HF_HUB_OFFLINE="1", TOKENIZERS_PARALLELISM="false", WANDB_MODE="disabled", PYTHONUNBUFFERED="1")
+    env.update(extra)
+    return env
+
+
+@pytest.fixture(scope="session")
+def tiny_dinov3_dir(tmp_path_factory) -> Path:
+    from transformers import DINOv3ViTConfig, DINOv3ViTModel
+
+    path = tmp_path_factory.mktemp("encoders") / "tiny-dinov3"
+    config = DINOv3ViTConfig(
+        hidden_size=32, intermediate_size=64, num_hidden_layers=3, num_attention_heads=2, num_register_tokens=4
+    )
+    DINOv3ViTModel(config).save_pretrained(path)
+    return path
+
+
+@pytest.fixture(scope="session")
+def tiny_resnet_dir(tmp_path_factory) -> Path:
+    import torch
+    import torchvision
+    from safetensors.torch import save_file
+
+    path = tmp_path_factory.mktemp("encoders") / "resnet18-random"
+    path.mkdir()
+    torch.manual_seed(0)
+    model = torchvision.models.resnet18()
+    save_file(model.state_dict(), path / "model.safetensors")
+    return path
+
+
+@pytest.fixture(scope="session")
+def pretrained_dirs(tiny_dinov3_dir, tiny_resnet_dir) -> dict[str, Path]:
+    return {"dinov3_vits16": tiny_dinov3_dir, "resnet18": tiny_resnet_dir}
+
+
+def make_robomimic_like_dataset(root: Path, episodes: int = 2, frames: int = 24, action_dim: int = 10) -> Path:
+    """Two 84x84 cameras + 9-d state + `action_dim` action at 20 fps, like a converted robomimic dataset."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_dinov3.envs.features import ROBOMIMIC_CAMERAS, ROBOMIMIC_FPS, robomimic_features
+
+    features = robomimic_features("abs" if action_dim == 10 else "delta")
+    for key in ROBOMIMIC_CAMERAS.values():
+        features[key] = {**features[key], "dtype": "image"}
+    dataset = LeRobotDataset.create("test/tiny_robomimic", fps=ROBOMIMIC_FPS, features=features, root=root,
+                                    use_videos=False)  # fmt: skip
+    rng = np.random.default_rng(0)
+    for _ in range(episodes):
+        for t in range(frames):
+            frame = {key: rng.integers(0, 256, (84, 84, 3), dtype=np.uint8) for key in ROBOMIMIC_CAMERAS.values()}
+            frame["observation.state"] = rng.normal(size=9).astype(np.float32)
+            frame["action"] = np.full(action_dim, t / frames, dtype=np.float32)
+            frame["task"] = "lift the cube"
+            dataset.add_frame(frame)
+        dataset.save_episode()
+    dataset.finalize()
+    return root
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory) -> Path:
+    return make_robomimic_like_dataset(tmp_path_factory.mktemp("data") / "tiny_robomimic")

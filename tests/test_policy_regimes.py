@@ -1,0 +1,150 @@
+"""What each encoder regime trains, where its weights come from, and the optimizer groups it produces."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from policy_helpers import make_config, train_steps
+
+ENCODERS = ("dinov3_vits16", "resnet18")
+
+
+def _policy(encoder, regime, pretrained_dirs, **overrides):
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    config = make_config(vision_encoder=encoder, encoder_regime=regime,
+                         pretrained_encoder=str(pretrained_dirs[encoder]), **overrides)  # fmt: skip
+    return DiffusionDinov3Policy(config)
+
+
+def _backbone_state(policy) -> dict[str, torch.Tensor]:
+    return {
+        f"{i}.{k}": v.detach().clone()
+        for i, enc in enumerate(policy.diffusion.camera_encoders())
+        for k, v in enc.features.pretrained_module.state_dict().items()
+    }
+
+
+def _saved_dinov3(path) -> dict[str, torch.Tensor]:
+    from transformers import DINOv3ViTModel
+
+    return DINOv3ViTModel.from_pretrained(path).state_dict()
+
+
+@pytest.mark.parametrize("encoder", ENCODERS)
+def test_frozen_weights_stay_bit_identical_and_out_of_the_optimizer(encoder, pretrained_dirs):
+    policy = _policy(encoder, "frozen", pretrained_dirs)
+    before = _backbone_state(policy)
+    train_steps(policy, steps=2)
+    after = _backbone_state(policy)
+    assert before.keys() == after.keys()
+    assert all(torch.equal(before[k], after[k]) for k in before)
+    optimized = {id(p) for g in policy.get_optim_params() for p in g["params"]}
+    for encoder_module in policy.diffusion.camera_encoders():
+        assert not any(id(p) in optimized for p in encoder_module.pretrained_parameters())
+        # lerobot-train calls policy.train() every step: the frozen backbone must stay in eval mode.
+        policy.train()
+        assert not encoder_module.features.pretrained_module.training
+
+
+def test_frozen_weights_are_the_pretrained_ones(pretrained_dirs):
+    policy = _policy("dinov3_vits16", "frozen", pretrained_dirs)
+    saved = _saved_dinov3(pretrained_dirs["dinov3_vits16"])
+    vit = policy.diffusion.camera_encoders()[0].features.vit.state_dict()
+    assert saved.keys() == vit.keys()
+    assert all(torch.equal(saved[k], vit[k]) for k in saved)
+
+
+def test_frozen_resnet_convolutions_are_the_pretrained_ones(pretrained_dirs):
+    from safetensors.torch import load_file
+
+    saved = load_file(pretrained_dirs["resnet18"] / "model.safetensors")
+    encoder = _policy("resnet18", "frozen", pretrained_dirs).diffusion.camera_encoders()[1]
+    trunk = encoder.features.pretrained_module
+    assert torch.equal(trunk[0].weight, saved["conv1.weight"])
+    assert torch.equal(trunk[7][1].conv2.weight, saved["layer4.1.conv2.weight"])
+    # robomimic's ResNet: GroupNorm with channels // 16 groups in place of BatchNorm.
+    assert isinstance(trunk[1], torch.nn.GroupNorm) and trunk[1].num_groups == 64 // 16
+
+
+@pytest.mark.parametrize("encoder", ENCODERS)
+def test_finetune_changes_pretrained_weights_at_the_scaled_lr(encoder, pretrained_dirs):
+    policy = _policy(encoder, "finetune", pretrained_dirs, encoder_lr_scale=0.1)
+    before = _backbone_state(policy)
+    groups = policy.get_optim_params()
+    assert [g.get("lr") for g in groups] == [None, pytest.approx(1e-5)]
+    backbone_ids = {id(p) for enc in policy.diffusion.camera_encoders() for p in enc.pretrained_parameters()}
+    assert {id(p) for p in groups[1]["params"]} == {
+        i for i in backbone_ids if any(id(p) == i and p.requires_grad for p in policy.parameters())
+    }
+    train_steps(policy, steps=2)
+    after = _backbone_state(policy)
+    changed = [k for k in before if not torch.equal(before[k], after[k])]
+    assert len(changed) > len(before) // 3
+
+
+@pytest.mark.parametrize("encoder", ENCODERS)
+def test_trainable_parameter_counts_match_each_regime(encoder, pretrained_dirs):
+    counts = {}
+    for regime in ("scratch", "frozen", "finetune"):
+        policy = _policy(encoder, regime, pretrained_dirs)
+        trainable = sum(p.numel() for g in policy.get_optim_params() for p in g["params"])
+        backbone = sum(
+            p.numel() for enc in policy.diffusion.camera_encoders() for p in enc.features.pretrained_module.parameters()
+        )
+        total = sum(p.numel() for p in policy.diffusion.parameters())
+        counts[regime] = (trainable, backbone, total)
+    frozen_trainable, frozen_backbone, frozen_total = counts["frozen"]
+    assert frozen_trainable == frozen_total - frozen_backbone
+    finetune_trainable, _, finetune_total = counts["finetune"]
+    # Only DINOv3's mask token (a pretraining-only parameter, never used here) is left out.
+    mask_tokens = 2 * 32 if encoder == "dinov3_vits16" else 0
+    assert finetune_trainable == finetune_total - mask_tokens
+    if encoder == "resnet18":
+        assert counts["scratch"][0] == finetune_trainable
+
+
+def test_scratch_never_reads_pretrained_weights(tmp_path):
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    missing = tmp_path / "does-not-exist"
+    for encoder in ENCODERS:
+        policy = DiffusionDinov3Policy(make_config(vision_encoder=encoder, encoder_regime="scratch",
+                                                   pretrained_encoder=str(missing)))  # fmt: skip
+        assert sum(p.numel() for g in policy.get_optim_params() for p in g["params"]) > 0
+    # Scratch builds the shipped ViT-S/16 geometry (12 blocks of width 384, 4 registers).
+    encoder = DiffusionDinov3Policy(make_config(encoder_regime="scratch")).diffusion.rgb_encoder[0]
+    vit = encoder.features.vit
+    assert (vit.config.hidden_size, vit.config.num_hidden_layers, vit.config.num_register_tokens) == (384, 12, 4)
+
+
+def test_finetune_last_n_blocks_trains_only_those_blocks(pretrained_dirs):
+    policy = _policy("dinov3_vits16", "finetune", pretrained_dirs, finetune_last_n_blocks=1)
+    vit = policy.diffusion.camera_encoders()[0].features.vit
+    trainable = {n for n, p in vit.named_parameters() if p.requires_grad}
+    assert trainable and all(n.startswith(("model.layer.2.", "norm.")) for n in trainable)
+    before = vit.model.layer[0].mlp.up_proj.weight.clone()
+    train_steps(policy, steps=2)
+    assert torch.equal(before, vit.model.layer[0].mlp.up_proj.weight)
+
+
+def test_native_and_resized_vit_inputs(pretrained_dirs):
+    native = _policy("dinov3_vits16", "frozen", pretrained_dirs, dinov3_pooling="spatial_softmax")
+    assert native.diffusion.camera_encoders()[0].features.grid == (4, 4)  # 76 px crop -> 4x4 patches
+    resized = _policy("dinov3_vits16", "frozen", pretrained_dirs, encoder_input_size=96)
+    assert resized.diffusion.camera_encoders()[0].features.grid == (6, 6)
+    for policy in (native, resized):
+        train_steps(policy, steps=1)
+
+
+def test_random_crop_is_per_sample_in_train_and_centred_in_eval():
+    from lerobot_dinov3.policy.vision_encoders import RandomOrCenterCrop
+
+    crop = RandomOrCenterCrop((76, 76), random=True)
+    images = torch.arange(84 * 84, dtype=torch.float32).reshape(1, 1, 84, 84).repeat(64, 3, 1, 1)
+    crop.train()
+    corners = crop(images)[:, 0, 0, 0]
+    assert corners.unique().numel() > 10  # independent offsets per image
+    crop.eval()
+    assert torch.equal(crop(images), images[..., 4:80, 4:80])
