@@ -12,7 +12,9 @@ import importlib
 import sys
 
 # name -> (module, one-line help)
-COMMANDS: dict[str, tuple[str, str]] = {}
+COMMANDS: dict[str, tuple[str, str]] = {
+    "convert": ("lerobot_dinov3.datasets.convert_cli", "convert robomimic hdf5 / Push-T zarr demos to a LeRobotDataset"),
+}
 
 
 class UserError(Exception):
