@@ -8,6 +8,10 @@ Differences from LeRobot's built-in `pusht` env, and why:
   episode; gym-pusht's own `reset(seed)` draws from a PCG64 generator instead and would give other states.
 - `info["score"]`: DP's score, the running max over the episode of clip(coverage / 0.95, 0, 1). The
   per-step reward is clip(coverage / 0.95), so LeRobot's `avg_max_reward` equals DP's mean score.
+- Stored states (`reset(options={"state": s})`, init_states.npz) use the same legacy order, as DP's
+  "train" evaluation does with the first `state` row of each zarr episode. Because the angle is applied
+  after the position (rotating about the centre of gravity), the block's resulting body position is not
+  `s[2:4]`: store the state an episode was *reset with* (`initial_state`), never `get_state()`.
 - `import gym_pusht` at module top: async eval workers unpickle the factory below, which imports this
   module, which registers gym-pusht in that worker (LeRobot's built-in factory never does, hence its
   `NamespaceNotFound` in async mode).
@@ -88,6 +92,7 @@ class PushtDPEnv(gym.Env):
         self._score = 0.0
         self._obs: dict | None = None
         self._finished: tuple | None = None
+        self.initial_state: np.ndarray | None = None  # the 5-d state the current episode was reset with
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -108,6 +113,7 @@ class PushtDPEnv(gym.Env):
         if state.shape != (5,):
             raise ValueError(f"a Push-T state has 5 values [agent_x, agent_y, block_x, block_y, angle], got {state.shape}")
         raw, _ = self._env.reset(options={"reset_to_state": state})
+        self.initial_state = state
         self._t = 0
         self._score = 0.0
         self._finished = None
@@ -152,7 +158,8 @@ class PushtDPEnv(gym.Env):
         return self._obs, reward, terminated, truncated, info
 
     def get_state(self) -> np.ndarray:
-        """[agent_x, agent_y, block_x, block_y, block_angle], the format stored in init_states.npz."""
+        """Current [agent_x, agent_y, block_x, block_y, block_angle] body poses (see the module docstring:
+        not a reset input; store `initial_state` in init_states.npz)."""
         agent, block = self._env.agent, self._env.block
         return np.array([*agent.position, *block.position, block.angle], dtype=np.float64)
 
