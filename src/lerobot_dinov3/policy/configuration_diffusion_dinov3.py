@@ -10,6 +10,7 @@ This module is imported at the start of every LeRobot script, so it must stay fr
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 from lerobot.configs import PreTrainedConfig
@@ -25,6 +26,13 @@ DINOV3_POOLINGS = ("cls", "spatial_softmax")
 
 # torchvision's ImageNet-1k weights, fetched by torchvision itself (into $TORCH_HOME).
 TORCHVISION_IMAGENET = "torchvision:IMAGENET1K_V1"
+
+
+def _invalid(message: str) -> ValueError:
+    """A config error. LeRobot's CLI parser (draccus) replaces a ValueError raised while building the config
+    with "Couldn't instantiate class ...", so the actionable message is also logged where the user sees it."""
+    logging.getLogger("lerobot_dinov3").error(message)
+    return ValueError(message)
 
 
 def default_pretrained_encoder(vision_encoder: str) -> str:
@@ -95,44 +103,44 @@ class DiffusionDinov3Config(DiffusionConfig):
     def __post_init__(self):
         super().__post_init__()
         if self.vision_encoder not in VISION_ENCODERS:
-            raise ValueError(
+            raise _invalid(
                 f"Unknown vision_encoder {self.vision_encoder!r}. "
                 f"Choose one of: {', '.join(VISION_ENCODERS)} (e.g. --policy.vision_encoder=dinov3_vits16)."
             )
         if self.encoder_regime not in ENCODER_REGIMES:
-            raise ValueError(
+            raise _invalid(
                 f"Unknown encoder_regime {self.encoder_regime!r}. "
                 f"Choose one of: {', '.join(ENCODER_REGIMES)} (e.g. --policy.encoder_regime=frozen)."
             )
         if self.dinov3_pooling not in DINOV3_POOLINGS:
-            raise ValueError(
+            raise _invalid(
                 f"Unknown dinov3_pooling {self.dinov3_pooling!r}. Choose one of: {', '.join(DINOV3_POOLINGS)}."
             )
         if self.pretrained_backbone_weights is not None:
-            raise ValueError(
+            raise _invalid(
                 "pretrained_backbone_weights is LeRobot's torchvision download and is not used by diffusion_dinov3; "
                 "pass --policy.encoder_regime=frozen|finetune with --policy.pretrained_encoder=... instead."
             )
         if self.pretrained_encoder is None:
             self.pretrained_encoder = default_pretrained_encoder(self.vision_encoder)
         if self.encoder_lr_scale <= 0:
-            raise ValueError(f"encoder_lr_scale must be > 0, got {self.encoder_lr_scale}.")
+            raise _invalid(f"encoder_lr_scale must be > 0, got {self.encoder_lr_scale}.")
         if self.finetune_last_n_blocks < 0:
-            raise ValueError(f"finetune_last_n_blocks must be >= 0, got {self.finetune_last_n_blocks}.")
+            raise _invalid(f"finetune_last_n_blocks must be >= 0, got {self.finetune_last_n_blocks}.")
         if self.finetune_last_n_blocks and not self.is_vit:
-            raise ValueError(
+            raise _invalid(
                 "finetune_last_n_blocks applies to the DINOv3 ViT encoders only; "
                 f"vision_encoder={self.vision_encoder!r} has no transformer blocks. Leave it at 0."
             )
         if self.encoder_input_size is not None and (
             self.encoder_input_size <= 0 or self.encoder_input_size % 16 != 0
         ):
-            raise ValueError(
+            raise _invalid(
                 f"encoder_input_size must be a positive multiple of the 16 px patch size (e.g. 224), "
                 f"got {self.encoder_input_size}; use null to feed the crop at its native size."
             )
         if not 0.0 <= self.ema_min_decay <= self.ema_max_decay <= 1.0:
-            raise ValueError("EMA decays must satisfy 0 <= ema_min_decay <= ema_max_decay <= 1.")
+            raise _invalid("EMA decays must satisfy 0 <= ema_min_decay <= ema_max_decay <= 1.")
 
     @property
     def is_vit(self) -> bool:
@@ -156,7 +164,7 @@ class DiffusionDinov3Config(DiffusionConfig):
             for key, feature in self.image_features.items():
                 _, height, width = feature.shape
                 if self.crop_shape[0] > height or self.crop_shape[1] > width:
-                    raise ValueError(
+                    raise _invalid(
                         f"crop_shape {list(self.crop_shape)} is larger than the images of {key!r} "
                         f"({height}x{width}). Pass --policy.crop_shape='[h,w]' with h <= {height} and "
                         f"w <= {width} (Diffusion Policy crops 84 px robomimic images to 76 and 96 px Push-T "

@@ -1,0 +1,136 @@
+"""The real `lerobot-train` (and `accelerate launch`) console scripts training `diffusion_dinov3`."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+import torch
+
+from conftest import lerobot_script, subprocess_env
+
+pytestmark = pytest.mark.slow
+
+STEPS = 3
+
+
+def train_args(dataset: Path, output: Path, *extra: str) -> list[str]:
+    return [
+        "--policy.type=diffusion_dinov3",
+        "--policy.push_to_hub=false",
+        "--policy.device=cpu",
+        "--policy.down_dims=[32,64,128]",
+        "--dataset.repo_id=test/tiny_robomimic",
+        f"--dataset.root={dataset}",
+        f"--steps={STEPS}",
+        "--batch_size=4",
+        "--num_workers=0",
+        f"--save_freq={STEPS}",
+        "--log_freq=1",
+        "--wandb.enable=false",
+        f"--output_dir={output}",
+        *extra,
+    ]
+
+
+def run(cmd: list[str], timeout: int = 300) -> subprocess.CompletedProcess:
+    return subprocess.run(cmd, capture_output=True, text=True, env=subprocess_env(), timeout=timeout)
+
+
+def checkpoint(output: Path) -> Path:
+    return output / "checkpoints" / f"{STEPS:06d}" / "pretrained_model"
+
+
+def backbone_weights(policy) -> dict[str, torch.Tensor]:
+    return {
+        f"{i}.{k}": v
+        for i, enc in enumerate(policy.diffusion.camera_encoders())
+        for k, v in enc.features.pretrained_module.state_dict().items()
+    }
+
+
+def pretrained_reference(encoder: str, pretrained_dirs) -> dict[str, torch.Tensor]:
+    """The backbone weights a fresh policy reads from the pretrained directory (the 'before' state)."""
+    from policy_helpers import make_config
+
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    config = make_config(vision_encoder=encoder, encoder_regime="frozen", pretrained_encoder=str(pretrained_dirs[encoder]))
+    return backbone_weights(DiffusionDinov3Policy(config))
+
+
+@pytest.mark.parametrize("regime", ["scratch", "frozen", "finetune"])
+@pytest.mark.parametrize("encoder", ["dinov3_vits16", "resnet18"])
+def test_lerobot_train_every_encoder_and_regime(tmp_path, tiny_dataset, pretrained_dirs, encoder, regime):
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    output = tmp_path / "run"
+    extra = [f"--policy.vision_encoder={encoder}", f"--policy.encoder_regime={regime}",
+             f"--policy.pretrained_encoder={pretrained_dirs[encoder]}"]  # fmt: skip
+    result = run([lerobot_script("lerobot-train"), *train_args(tiny_dataset, output, *extra)])
+    assert result.returncode == 0, result.stderr[-4000:]
+    saved = checkpoint(output)
+    assert json.loads((saved / "config.json").read_text())["type"] == "diffusion_dinov3"
+
+    policy = DiffusionDinov3Policy.from_pretrained(saved)
+    assert (policy.config.vision_encoder, policy.config.encoder_regime) == (encoder, regime)
+    assert int(policy.ema.step) == STEPS
+    from policy_helpers import observation
+
+    action = policy.select_action(observation())
+    assert action.shape == (1, 10) and torch.isfinite(action).all()
+
+    if regime != "scratch":
+        reference = pretrained_reference(encoder, pretrained_dirs)
+        trained = backbone_weights(policy)
+        same = [torch.equal(reference[k], trained[k]) for k in reference]
+        if regime == "frozen":
+            assert all(same)
+        else:
+            assert not all(same)
+
+
+def test_lerobot_train_rejects_unknown_encoder_with_the_valid_names(tmp_path, tiny_dataset):
+    result = run([lerobot_script("lerobot-train"), *train_args(tiny_dataset, tmp_path / "run",
+                                                                "--policy.vision_encoder=dinov2")])  # fmt: skip
+    assert result.returncode != 0
+    assert "Unknown vision_encoder 'dinov2'. Choose one of: dinov3_vits16" in result.stderr
+
+
+def test_lerobot_train_gated_weights_offline_is_one_clear_message(tmp_path, tiny_dataset):
+    result = run([lerobot_script("lerobot-train"), *train_args(tiny_dataset, tmp_path / "run",
+                                                                "--policy.encoder_regime=frozen")])  # fmt: skip
+    assert result.returncode != 0
+    assert "PretrainedEncoderError: Could not load the pretrained DINOv3 encoder" in result.stderr
+    assert "--policy.pretrained_encoder=/path/to/dir" in result.stderr
+    # No stack frames from inside the Hub client or transformers' loading code.
+    frames = re.findall(r'File "([^"]+)"', result.stderr)
+    assert frames and not [f for f in frames if "huggingface_hub" in f or "/transformers/" in f]
+
+
+def test_accelerate_two_process_ddp_with_ema_and_frozen_encoder(tmp_path, tiny_dataset, pretrained_dirs):
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    output = tmp_path / "ddp"
+    extra = ["--policy.encoder_regime=frozen", f"--policy.pretrained_encoder={pretrained_dirs['dinov3_vits16']}"]
+    # accelerate's `--cpu` launcher starts a single process whatever --num_processes says; its torchrun
+    # launcher (`--multi_gpu`) starts two, which fall back to DDP over gloo on a machine without GPUs.
+    cmd = [lerobot_script("accelerate"), "launch", "--multi_gpu", "--num_processes", "2", "--num_machines", "1",
+           "--mixed_precision", "no", "--dynamo_backend", "no", lerobot_script("lerobot-train"),
+           *train_args(tiny_dataset, output, *extra)]  # fmt: skip
+    result = run(cmd, timeout=400)
+    assert result.returncode == 0, result.stderr[-4000:]
+    state = json.loads((checkpoint(output).parent / "training_state" / "training_step.json").read_text())
+    assert state["num_processes"] == 2
+    assert "Effective batch size: 4 x 2 = 8" in result.stdout + result.stderr
+    policy = DiffusionDinov3Policy.from_pretrained(checkpoint(output))
+    assert int(policy.ema.step) == STEPS
+    reference = pretrained_reference("dinov3_vits16", pretrained_dirs)
+    trained = backbone_weights(policy)
+    assert all(torch.equal(reference[k], trained[k]) for k in reference)
+    ema_unet = dict(policy.ema.model.named_parameters())["unet.final_conv.1.weight"]
+    live_unet = dict(policy.diffusion.named_parameters())["unet.final_conv.1.weight"]
+    assert not torch.equal(ema_unet, live_unet)
