@@ -125,7 +125,12 @@ class RobomimicEnvConfig(EnvConfig):
 
         return {
             f"{self.type}_{task}": {
-                0: build_vector_env(partial(make_robomimic_env, task=task, **self.gym_kwargs), n_envs, use_async_envs)
+                0: build_vector_env(
+                    partial(make_robomimic_env, task=task, **self.gym_kwargs),
+                    n_envs,
+                    use_async_envs,
+                    preload=("lerobot_dinov3.envs.robomimic_env", "robosuite"),
+                )
             }
             for task in self.tasks
         }
@@ -170,4 +175,7 @@ class PushtDPEnvConfig(EnvConfig):
         from lerobot_dinov3.envs.pusht_env import make_pusht_env
         from lerobot_dinov3.envs.vector import build_vector_env
 
-        return {self.type: {0: build_vector_env(partial(make_pusht_env, **self.gym_kwargs), n_envs, use_async_envs)}}
+        factory = partial(make_pusht_env, **self.gym_kwargs)
+        return {
+            self.type: {0: build_vector_env(factory, n_envs, use_async_envs, preload=("lerobot_dinov3.envs.pusht_env",))}
+        }

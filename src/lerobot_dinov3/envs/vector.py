@@ -13,7 +13,8 @@ in LeRobot's LIBERO/MetaWorld envs; `is_success` then arrives in `info` on the t
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import multiprocessing
+from collections.abc import Callable, Sequence
 from functools import partial
 
 import gymnasium as gym
@@ -24,17 +25,26 @@ def make_frozen_env(factory: Callable[[], gym.Env]) -> gym.Env:
     return FreezeAfterEpisodeEnd(factory())
 
 
-def build_vector_env(factory: Callable[[], gym.Env], n_envs: int, use_async: bool) -> gym.vector.VectorEnv:
+def build_vector_env(
+    factory: Callable[[], gym.Env], n_envs: int, use_async: bool, preload: Sequence[str] = ()
+) -> gym.vector.VectorEnv:
     """n_envs copies of `factory` (a picklable partial); async uses forkserver workers when n_envs > 1.
 
     Both vector envs call the factory once in the parent (gymnasium's AsyncVectorEnv builds a dummy env
     to read the spaces); the envs here create their simulator only on the first reset, so that is cheap
     and no GL context ever exists in the parent.
+
+    `preload`: modules the forkserver server imports once before forking workers (only honoured if it
+    has not started yet). Every worker otherwise re-imports torch, LeRobot and the simulator (~5-8 s of
+    CPU each on a 2-core machine, and a 3-task robomimic eval starts 3 x batch_size workers). Importing is
+    safe there: no simulator or GL context is created at import time.
     """
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     fns = [partial(make_frozen_env, factory) for _ in range(n_envs)]
     if use_async and n_envs > 1:
+        if preload:
+            multiprocessing.get_context("forkserver").set_forkserver_preload([__name__, *preload])
         return gym.vector.AsyncVectorEnv(
             fns, context="forkserver", shared_memory=True, autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP
         )

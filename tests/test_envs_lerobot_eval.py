@@ -1,0 +1,113 @@
+"""The real `lerobot-eval` console script on the plugin's envs, sync and async, with a tiny random policy.
+
+Four runs: robomimic lift,can,square (one suite per task) sync with delta actions and async
+(`--eval.batch_size=2 --eval.use_async_envs=true`, forkserver workers) with abs actions, and pusht_dp
+sync and async. Each evaluates 2 episodes per task with a short `--env.episode_length` and must write
+eval_info.json (with pc_success) and one video per episode. The four subprocesses are started together by
+a module fixture and run concurrently, because each spends most of its time importing torch/LeRobot and
+building simulators.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import lerobot_script, subprocess_env
+from tiny_policy import save_tiny_policy
+
+pytestmark = pytest.mark.slow
+
+ROBOMIMIC_TASKS = ("lift", "can", "square")
+EPISODE_LENGTH = 6
+TIMEOUT_S = 420
+
+RUNS = {
+    "robomimic_sync": dict(env="robomimic", action_space="delta", batch_size=1, use_async=False),
+    "robomimic_async": dict(env="robomimic", action_space="abs", batch_size=2, use_async=True),
+    "pusht_sync": dict(env="pusht_dp", batch_size=1, use_async=False),
+    "pusht_async": dict(env="pusht_dp", batch_size=2, use_async=True),
+}
+
+
+def _policy_dirs(root: Path) -> dict[str, Path]:
+    from lerobot_dinov3.envs.configs import PushtDPEnvConfig, RobomimicEnvConfig
+
+    return {
+        "delta": save_tiny_policy(root / "robomimic_delta", RobomimicEnvConfig(action_space="delta")),
+        "abs": save_tiny_policy(root / "robomimic_abs", RobomimicEnvConfig(action_space="abs")),
+        "pusht": save_tiny_policy(root / "pusht", PushtDPEnvConfig(), state_range=(0, 512), action_range=(0, 512)),
+    }
+
+
+@pytest.fixture(scope="module")
+def eval_runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("lerobot_eval")
+    policies = _policy_dirs(root)
+    procs = {}
+    for name, run in RUNS.items():
+        out = root / name
+        args = [lerobot_script("lerobot-eval"), f"--env.type={run['env']}", f"--env.episode_length={EPISODE_LENGTH}"]
+        if run["env"] == "robomimic":
+            args += [f"--policy.path={policies[run['action_space']]}", f"--env.task={','.join(ROBOMIMIC_TASKS)}",
+                     f"--env.action_space={run['action_space']}"]  # fmt: skip
+        else:
+            args += [f"--policy.path={policies['pusht']}"]
+        args += [
+            "--policy.device=cpu",
+            "--eval.n_episodes=2",
+            f"--eval.batch_size={run['batch_size']}",
+            f"--eval.use_async_envs={str(run['use_async']).lower()}",
+            f"--output_dir={out}",
+        ]
+        log = open(root / f"{name}.log", "w")  # noqa: SIM115 - closed below
+        procs[name] = (subprocess.Popen(args, cwd=root, env=subprocess_env(), stdout=log, stderr=subprocess.STDOUT), log, out)
+    deadline = time.monotonic() + TIMEOUT_S
+    results = {}
+    try:
+        for name, (proc, log, out) in procs.items():
+            try:
+                proc.wait(timeout=max(1.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            log.close()
+            results[name] = (proc.returncode, (root / f"{name}.log").read_text(), out)
+    finally:
+        for proc, log, _ in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+            log.close()
+    return results
+
+
+def _check(result, suites: list[str]):
+    returncode, log, out = result
+    assert returncode == 0, log[-4000:]
+    info = json.loads((out / "eval_info.json").read_text())
+    assert set(info["per_group"]) == set(suites), info["per_group"].keys()
+    for suite in suites:
+        group = info["per_group"][suite]
+        assert group["n_episodes"] == 2 and "pc_success" in group
+        videos = [Path(p) for p in group["video_paths"]]
+        assert len(videos) == 2 and all(v.is_file() and v.stat().st_size > 0 for v in videos), videos
+        assert all(v.parent == out / "videos" / f"{suite}_0" for v in videos)
+    assert 0.0 <= info["overall"]["pc_success"] <= 100.0
+    assert "Traceback" not in log, log[-4000:]
+    return info
+
+
+@pytest.mark.parametrize("name", ["robomimic_sync", "robomimic_async"])
+def test_lerobot_eval_robomimic(eval_runs, name):
+    _check(eval_runs[name], [f"robomimic_{task}" for task in ROBOMIMIC_TASKS])
+
+
+@pytest.mark.parametrize("name", ["pusht_sync", "pusht_async"])
+def test_lerobot_eval_pusht(eval_runs, name):
+    info = _check(eval_runs[name], ["pusht_dp"])
+    # The DP score (max clip(coverage/0.95) over the episode) is LeRobot's max_reward.
+    assert all(0.0 <= r <= 1.0 for r in info["per_task"][0]["metrics"]["max_rewards"])
