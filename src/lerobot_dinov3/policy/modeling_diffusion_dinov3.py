@@ -130,6 +130,15 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
         with self._inference_weights():
             return super().predict_action_chunk(batch, noise=noise)
 
+    # ---- publishing ----------------------------------------------------------------------------------
+
+    def generate_model_card(self, dataset_repo_id, model_type, license, tags, cfg=None, dataset_meta=None):
+        """LeRobot's card plus our summary and success table, without the huggingface.co-only validation
+        call, so `--policy.push_to_hub=true` works against any Hub-compatible HF_ENDPOINT."""
+        from lerobot_dinov3.policy.model_card import build_model_card
+
+        return build_model_card(self.config, dataset_repo_id, license, tags, cfg=cfg, dataset_meta=dataset_meta)
+
     # ---- loading -------------------------------------------------------------------------------------
 
     @classmethod

@@ -1,0 +1,116 @@
+"""Pushing policies to a Hub-compatible registry with the real huggingface_hub client over HTTP.
+
+The registry is our local Hub stand-in on 127.0.0.1; the client processes get HF_ENDPOINT pointing at it
+(read by huggingface_hub at import, hence subprocesses).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from conftest import lerobot_script, subprocess_env
+
+TOKEN = "hf_localtesttoken_0123456789abcdef"
+
+
+@pytest.fixture
+def hub(tmp_path):
+    from lerobot_dinov3.experiments.local_hub import LocalHubServer
+
+    with LocalHubServer(tmp_path / "registry") as server:
+        yield server
+
+
+def hub_env(hub) -> dict[str, str]:
+    env = subprocess_env(HF_ENDPOINT=hub.url, HF_HUB_DISABLE_XET="1", HF_TOKEN=TOKEN)
+    env.pop("HF_HUB_OFFLINE")
+    return env
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory, tiny_dataset):
+    """A real lerobot-train run whose weights exceed 10 MB (so they go through LFS), plus an eval result."""
+    out = tmp_path_factory.mktemp("push") / "run"
+    cmd = [lerobot_script("lerobot-train"), "--policy.type=diffusion_dinov3", "--policy.vision_encoder=resnet18",
+           "--policy.encoder_regime=scratch", "--policy.use_separate_rgb_encoder_per_camera=false",
+           "--policy.push_to_hub=false", "--policy.device=cpu", "--policy.down_dims=[32,64,128]",
+           "--dataset.repo_id=test/tiny_robomimic", f"--dataset.root={tiny_dataset}", "--steps=2", "--batch_size=2",
+           "--num_workers=0", "--save_freq=2", "--wandb.enable=false", f"--output_dir={out}"]  # fmt: skip
+    result = subprocess.run(cmd, capture_output=True, text=True, env=subprocess_env(), timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    eval_dir = out / "eval" / "test_seed100000"
+    eval_dir.mkdir(parents=True)
+    overall = {"n_episodes": 10, "pc_success": 80.0, "avg_max_reward": 0.8, "avg_sum_reward": 0.8}
+    (eval_dir / "eval_info.json").write_text(json.dumps({"overall": overall}))
+    return out
+
+
+def load_in_client(hub, repo_id: str, out: Path) -> subprocess.CompletedProcess:
+    code = (
+        "import sys, lerobot_dinov3; from safetensors.torch import save_file;"
+        "from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy;"
+        f"p = DiffusionDinov3Policy.from_pretrained({repo_id!r});"
+        f"save_file({{k: v.contiguous() for k, v in p.state_dict().items()}}, {str(out)!r})"
+    )
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=hub_env(hub), timeout=300)
+
+
+def test_push_command_round_trips_bit_identical_weights(hub, trained_run, tmp_path):
+    model_dir = trained_run / "checkpoints" / "last" / "pretrained_model"
+    assert (model_dir / "model.safetensors").stat().st_size > 10 * 1024 * 1024
+    push = subprocess.run([lerobot_script("lerobot-dinov3"), "push", str(trained_run), "--repo-id", "lab/dinov3-lift"],
+                          capture_output=True, text=True, env=hub_env(hub), timeout=300)  # fmt: skip
+    assert push.returncode == 0, push.stderr[-3000:]
+    assert f"{hub.url}/lab/dinov3-lift" in push.stdout
+    repo = Path(hub.httpd.RequestHandlerClass.hub.root) / "lab" / "dinov3-lift"
+    assert (Path(hub.httpd.RequestHandlerClass.hub.root) / ".lfs").iterdir()  # the weights went through LFS
+    card = (repo / "README.md").read_text()
+    assert "| vision encoder | `resnet18` |" in card and "| encoder regime | `scratch` |" in card
+    assert "| training steps | 2 |" in card and "test/tiny_robomimic" in card
+    assert "0.80 [0.49, 0.94] (8/10)" in card
+
+    loaded = load_in_client(hub, "lab/dinov3-lift", tmp_path / "loaded.safetensors")
+    assert loaded.returncode == 0, loaded.stderr[-3000:]
+    original, downloaded = load_file(model_dir / "model.safetensors"), load_file(tmp_path / "loaded.safetensors")
+    shared = original.keys() & downloaded.keys()
+    assert shared == original.keys()
+    assert all(torch.equal(original[k], downloaded[k]) for k in shared)
+    for output in (push.stdout, push.stderr, loaded.stdout, loaded.stderr):
+        assert TOKEN not in output
+
+
+def test_lerobot_train_push_to_hub_against_a_custom_endpoint(hub, tiny_dataset, tmp_path):
+    out = tmp_path / "run"
+    cmd = [lerobot_script("lerobot-train"), "--policy.type=diffusion_dinov3", "--policy.vision_encoder=resnet18",
+           "--policy.encoder_regime=scratch", "--policy.push_to_hub=true", "--policy.repo_id=lab/pushed-by-train",
+           "--policy.device=cpu", "--policy.down_dims=[32,64,128]", "--dataset.repo_id=test/tiny_robomimic",
+           f"--dataset.root={tiny_dataset}", "--steps=2", "--batch_size=2", "--num_workers=0", "--save_freq=2",
+           "--wandb.enable=false", f"--output_dir={out}"]  # fmt: skip
+    result = subprocess.run(cmd, capture_output=True, text=True, env=hub_env(hub), timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert TOKEN not in result.stdout + result.stderr
+    repo = Path(hub.httpd.RequestHandlerClass.hub.root) / "lab" / "pushed-by-train"
+    assert {"README.md", "config.json", "model.safetensors", "policy_preprocessor.json"} <= {
+        p.name for p in repo.iterdir()
+    }
+    assert "| encoder regime | `scratch` |" in (repo / "README.md").read_text()
+    loaded = load_in_client(hub, "lab/pushed-by-train", tmp_path / "loaded.safetensors")
+    assert loaded.returncode == 0, loaded.stderr[-3000:]
+    original = load_file(out / "checkpoints" / "last" / "pretrained_model" / "model.safetensors")
+    downloaded = load_file(tmp_path / "loaded.safetensors")
+    assert all(torch.equal(original[k], downloaded[k]) for k in original)
+
+
+def test_push_of_a_directory_without_a_policy_is_one_clear_error(hub, tmp_path):
+    result = subprocess.run([lerobot_script("lerobot-dinov3"), "push", str(tmp_path), "--repo-id", "lab/x"],
+                            capture_output=True, text=True, env=hub_env(hub), timeout=120)  # fmt: skip
+    assert result.returncode == 2
+    assert result.stderr.strip().startswith("lerobot-dinov3 push: error:") and "no saved policy found" in result.stderr
+    assert "Traceback" not in result.stderr
