@@ -14,6 +14,7 @@ import sys
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "convert": ("lerobot_dinov3.datasets.convert_cli", "convert robomimic hdf5 / Push-T zarr demos to a LeRobotDataset"),
+    "generate": ("lerobot_dinov3.experts.generate_cli", "generate scripted-expert demos as robomimic hdf5 / Push-T zarr"),
     "push": ("lerobot_dinov3.experiments.push_cli", "push a trained policy with its model card to a (Hub-compatible) registry"),
 }
 
