@@ -70,12 +70,23 @@ def _contact_candidates() -> tuple[np.ndarray, np.ndarray]:
 
 
 T_POLYGON = sg.Polygon(T_OUTLINE)
+GOAL_CORNERS = T_OUTLINE @ _rot(GOAL[2]).T + GOAL[:2]
 CONTACTS, NORMALS = _contact_candidates()
 
 
+def _corners(pose: np.ndarray) -> np.ndarray:
+    return T_OUTLINE @ _rot(pose[2]).T + pose[:2]
+
+
+
+
 def pose_error(pose: np.ndarray) -> float:
-    """Position error of the body origin (px) plus the angle error weighted by GYRATION."""
-    return float(np.linalg.norm(pose[:2] - GOAL[:2]) + GYRATION * abs(_wrap(pose[2] - GOAL[2])))
+    """Mean distance (px) of the T's outline corners from where they are at the goal.
+
+    Unlike "position error + weighted angle error" this is small exactly when the overlap with the goal is
+    large, whatever mix of offset and turn is left, so the planner optimises what success measures.
+    """
+    return float(np.linalg.norm(_corners(pose) - GOAL_CORNERS, axis=1).mean())
 
 
 class Sandbox:
@@ -124,7 +135,7 @@ class PushTExpert:
         self.noise_px = float(noise_px)
         self.candidates = int(candidates)
         self.transit_speed = float(rng.uniform(14.0, 22.0))  # px per 10 Hz step
-        self.push_speed = float(rng.uniform(6.0, 10.0))
+        self.push_speed = float(rng.uniform(9.0, 14.0))
         self.sandbox = Sandbox()
         self._queue: list[np.ndarray] = []
 
@@ -170,7 +181,8 @@ class PushTExpert:
         cog = pose[:2] + _rot(pose[2]) @ np.array([0.0, 45.0])
         goal_cog = GOAL[:2] + _rot(GOAL[2]) @ np.array([0.0, 45.0])
         error = np.array([*(goal_cog - cog), GYRATION * _wrap(GOAL[2] - pose[2])])
-        lever = np.cross(contacts - cog, normals) / GYRATION
+        arm = contacts - cog
+        lever = (arm[:, 0] * normals[:, 1] - arm[:, 1] * normals[:, 0]) / GYRATION  # z of arm x normal
         motion = np.column_stack([normals, lever])
         motion /= np.linalg.norm(motion, axis=1, keepdims=True)
         score = motion @ error
@@ -181,12 +193,27 @@ class PushTExpert:
 
     def _plan(self, env: PushTEnv) -> list[np.ndarray]:
         pose = block_pose(env)
-        agent = np.array(env.agent.position)
         start_error = pose_error(pose)
         push_speed = float(np.clip(0.4 * start_error, 2.0, self.push_speed))
+        plan = self._search(env, self._shortlist(pose), push_speed)
+        if plan is None:
+            # Stuck near the goal (the usual case): retry every contact with slower, finer pushes.
+            plan = self._search(env, range(len(CONTACTS)), max(0.5, push_speed / 3))
+        if plan is None:
+            # Nothing helps from here (rare): back off from the block and look again from there.
+            agent = np.array(env.agent.position)
+            cog = pose[:2] + _rot(pose[2]) @ np.array([0.0, 45.0])
+            away = agent + 25.0 * (agent - cog) / max(np.linalg.norm(agent - cog), 1e-6)
+            return _path(agent, np.clip(away, 20, 492), self.transit_speed)
+        return plan
+
+    def _search(self, env: PushTEnv, candidates, push_speed: float) -> list[np.ndarray] | None:
+        pose = block_pose(env)
+        agent = np.array(env.agent.position)
+        start_error = pose_error(pose)
         contacts, normals = self._world_contacts(pose)
         best = None
-        for i in self._shortlist(pose):
+        for i in candidates:
             approach = self._approach(agent, pose, contacts[i], normals[i])
             if approach is None:
                 continue
@@ -195,7 +222,7 @@ class PushTExpert:
                 self.sandbox.step(target)
             path = list(approach)
             point = approach[-1]
-            for _ in range(int(60 / push_speed) + 1):
+            for _ in range(int(min(100.0, 1.5 * start_error + 10.0) / push_speed) + 1):
                 point = point + normals[i] * push_speed
                 self.sandbox.step(point)
                 path.append(point)
@@ -205,10 +232,8 @@ class PushTExpert:
                     best = (cost, error, list(path) + [point - normals[i] * 8.0])
                 if error > start_error + 20:
                     break
-        if best is None or best[1] >= start_error - 0.2:
-            # Nothing helps from here (rare): wander to a random spot near the block and try again.
-            target = pose[:2] + self.rng.uniform(-90, 90, 2)
-            return _path(agent, np.clip(target, 20, 492), self.transit_speed)
+        if best is None or best[1] >= start_error - 0.1:
+            return None
         return best[2]
 
     def act(self, env: PushTEnv) -> np.ndarray:

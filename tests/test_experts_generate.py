@@ -1,0 +1,188 @@
+"""`lerobot-dinov3 generate`: files in the upstream layouts, images from the eval render path, determinism.
+
+One session fixture generates 2 demos per task through the real console script (the expensive part);
+every test below reads those files back.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import zarr
+
+from conftest import lerobot_script, subprocess_env
+from lerobot_dinov3.envs import features as F
+
+ROBOMIMIC_TASKS = ("lift", "can", "square")
+STATE_DIMS = {"lift": 32, "can": 71, "square": 45}
+OBJECT_DIMS = {"lift": 10, "can": 14, "square": 14}
+LOWDIM = {
+    "robot0_eef_pos": 3, "robot0_eef_quat": 4, "robot0_eef_quat_site": 4, "robot0_gripper_qpos": 2,
+    "robot0_gripper_qvel": 2, "robot0_joint_pos": 7, "robot0_joint_pos_cos": 7, "robot0_joint_pos_sin": 7,
+    "robot0_joint_vel": 7,
+}  # fmt: skip
+
+
+def generate(*args: str, timeout: int = 240) -> subprocess.CompletedProcess:
+    cmd = [lerobot_script("lerobot-dinov3"), "generate", *args, "--no-progress"]
+    result = subprocess.run(cmd, capture_output=True, text=True, env=subprocess_env(), timeout=timeout)
+    assert result.returncode == 0, result.stderr[-3000:]
+    return result
+
+
+@pytest.fixture(scope="session")
+def generated(tmp_path_factory) -> dict[str, Path]:
+    out = tmp_path_factory.mktemp("generated")
+    files = {}
+    for task in ROBOMIMIC_TASKS:
+        files[task] = out / f"{task}.hdf5"
+        result = generate("robomimic", "--task", task, "--num-demos", "2", "--out", str(files[task]))
+        assert "kept 2 of" in result.stdout
+    files["pusht"] = out / "pusht.zarr"
+    generate("pusht", "--num-demos", "2", "--out", str(files["pusht"]))
+    return files
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ROBOMIMIC_TASKS)
+def test_robomimic_layout_matches_upstream_readers(generated, task):
+    from lerobot_dinov3.datasets.robomimic_source import RobomimicSource
+
+    with h5py.File(generated[task], "r") as f:
+        data = f["data"]
+        assert sorted(data.keys()) == ["demo_0", "demo_1"]  # contiguous, as DP's loop assumes
+        env_args = json.loads(data.attrs["env_args"])
+        assert env_args["env_name"] == F.ROBOMIMIC_TASKS[task] and env_args["env_type"] == 1
+        arm = env_args["env_kwargs"]["controller_configs"]["body_parts"]["right"]
+        assert arm["type"] == "OSC_POSE" and arm["input_type"] == "delta" and arm["kp"] == 150
+        total = 0
+        for name in ("demo_0", "demo_1"):
+            demo = data[name]
+            t = int(demo.attrs["num_samples"])
+            total += t
+            assert demo.attrs["model_file"].startswith("<mujoco")
+            assert demo["actions"].shape == (t, 7) and demo["actions"].dtype == np.float64
+            actions = demo["actions"][()]
+            assert np.all(np.abs(actions) <= 1.0) and set(np.unique(actions[:, 6])) <= {-1.0, 1.0}
+            assert demo["states"].shape == (t, STATE_DIMS[task]) and demo["states"].dtype == np.float64
+            assert demo["rewards"].shape == (t,) and demo["rewards"][-1] == 1.0
+            assert demo["dones"].shape == (t,) and demo["dones"][-1] == 1
+            obs = demo["obs"]
+            for cam in ("agentview_image", "robot0_eye_in_hand_image"):
+                assert obs[cam].shape == (t, 84, 84, 3) and obs[cam].dtype == np.uint8
+            for key, dim in LOWDIM.items():
+                assert obs[key].shape == (t, dim) and obs[key].dtype == np.float64, key
+            assert obs["object"].shape == (t, OBJECT_DIMS[task])
+            # eef quat is xyzw and unit norm (robomimic's convention).
+            np.testing.assert_allclose(np.linalg.norm(obs["robot0_eef_quat"][()], axis=1), 1.0, atol=1e-6)
+        assert int(data.attrs["total"]) == total
+        masks = {k: sorted(v.decode() for v in f["mask"][k][()]) for k in f["mask"]}
+        assert set(masks) == {"train", "valid"}
+        assert sorted(masks["train"] + masks["valid"]) == ["demo_0", "demo_1"]
+        assert len(masks["valid"]) == 1
+    # The converters' reader (which checks DP's expectations) accepts it as is.
+    with RobomimicSource(generated[task]) as source:
+        assert source.info.num_episodes == 2 and source.info.num_frames == total
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ROBOMIMIC_TASKS)
+def test_robomimic_states_reproduce_the_stored_images_in_the_eval_env(generated, task):
+    from lerobot_dinov3.datasets.abs_actions import make_replay_env
+    from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
+
+    with h5py.File(generated[task], "r") as f:
+        demo = f["data/demo_1"]
+        states = demo["states"][()]
+        images = {cam: demo[f"obs/{cam}_image"][()] for cam in F.ROBOMIMIC_CAMERAS}
+        eef = demo["obs/robot0_eef_pos"][()]
+        env_args = json.loads(f["data"].attrs["env_args"])
+    env = RobomimicEnv(task=task)
+    try:
+        for t in (0, len(states) // 2, len(states) - 1):
+            obs, _ = env.reset(options={"state": states[t]})
+            for cam, stored in images.items():
+                np.testing.assert_array_equal(obs["pixels"][cam], stored[t], err_msg=f"{cam} frame {t}")
+            np.testing.assert_allclose(obs["agent_pos"][:3], eef[t], atol=1e-6)
+        # The last stored state is a success (the episode ended after 5 successful steps).
+        env.reset(options={"state": states[-1]})
+        assert env.is_success()
+    finally:
+        env.close()
+    # A reader rebuilding the env from env_args gets the same simulator (state width).
+    replay = make_replay_env(env_args, absolute=False)
+    try:
+        assert replay.sim.get_state().flatten().shape == (states.shape[1],)
+    finally:
+        replay.close()
+
+
+@pytest.mark.slow
+def test_pusht_layout_and_stored_state_reproduces_images(generated):
+    from lerobot_dinov3.datasets.pusht_source import PushtSource
+    from lerobot_dinov3.envs.pusht_env import PushtDPEnv
+
+    root = zarr.open_group(str(generated["pusht"]), mode="r")
+    ends = root["meta/episode_ends"][()]
+    assert ends.dtype == np.int64 and ends.shape == (2,)
+    n = int(ends[-1])
+    expected = {"img": (96, 96, 3), "state": (5,), "action": (2,), "keypoint": (9, 2), "n_contacts": (1,)}
+    for key, shape in expected.items():
+        assert root[f"data/{key}"].shape == (n, *shape) and root[f"data/{key}"].dtype == np.float32, key
+    img = root["data/img"][()]
+    assert img.min() >= 0 and img.max() <= 255 and np.all(img == np.rint(img))
+    action = root["data/action"][()]
+    assert np.all((action >= 0) & (action <= 512))
+    state = root["data/state"][()]
+    with PushtSource(generated["pusht"]) as source:
+        assert source.info.num_episodes == 2 and source.info.num_frames == n
+
+    # Episode 1: reset from state[0] (what the converter stores as its init state) and replay the actions:
+    # the eval env shows the stored frames and ends in success at the last action.
+    start, end = int(ends[0]), int(ends[1])
+    env = PushtDPEnv()
+    obs, _ = env.reset(options={"state": state[start].astype(np.float64)})
+    np.testing.assert_array_equal(obs["pixels"], img[start].astype(np.uint8))
+    for t in range(start, end):
+        if t > start:
+            np.testing.assert_array_equal(obs["pixels"], img[t].astype(np.uint8), err_msg=f"frame {t}")
+            np.testing.assert_allclose(obs["agent_pos"], state[t, :2], atol=1e-3)
+        obs, _, terminated, _, info = env.step(action[t])
+        assert terminated == (t == end - 1)
+    assert info["is_success"]
+    env.close()
+
+
+@pytest.mark.slow
+def test_end_to_end_generate_convert_load_train(generated, tmp_path):
+    """generate -> lerobot-dinov3 convert -> LeRobotDataset -> lerobot-train diffusion_dinov3 (2 steps)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root = tmp_path / "lift_ds"
+    convert = [lerobot_script("lerobot-dinov3"), "convert", "robomimic", str(generated["lift"]), "--root", str(root),
+               "--repo-id", "local/lift_scripted", "--no-progress"]  # fmt: skip
+    result = subprocess.run(convert, capture_output=True, text=True, env=subprocess_env(), timeout=240)
+    assert result.returncode == 0, result.stderr[-3000:]
+
+    dataset = LeRobotDataset("local/lift_scripted", root=root)
+    assert dataset.num_episodes == 2
+    item = dataset[0]
+    assert tuple(item["observation.images.agentview"].shape) == (3, 84, 84)
+    assert tuple(item["observation.state"].shape) == (9,) and tuple(item["action"].shape) == (7,)
+
+    output = tmp_path / "train"
+    train = [
+        lerobot_script("lerobot-train"), "--policy.type=diffusion_dinov3", "--policy.vision_encoder=resnet18",
+        "--policy.encoder_regime=scratch", "--policy.push_to_hub=false", "--policy.device=cpu",
+        "--policy.down_dims=[32,64,128]", "--dataset.repo_id=local/lift_scripted", f"--dataset.root={root}",
+        "--steps=2", "--batch_size=2", "--num_workers=0", "--save_freq=2", "--wandb.enable=false",
+        f"--output_dir={output}",
+    ]  # fmt: skip
+    result = subprocess.run(train, capture_output=True, text=True, env=subprocess_env(), timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert (output / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
