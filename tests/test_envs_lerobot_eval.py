@@ -65,7 +65,8 @@ def eval_runs(tmp_path_factory):
             f"--output_dir={out}",
         ]
         log = open(root / f"{name}.log", "w")  # noqa: SIM115 - closed below
-        procs[name] = (subprocess.Popen(args, cwd=root, env=subprocess_env(), stdout=log, stderr=subprocess.STDOUT), log, out)
+        proc = subprocess.Popen(args, cwd=root, env=subprocess_env(), stdout=log, stderr=subprocess.STDOUT)
+        procs[name] = (proc, log, out)
     deadline = time.monotonic() + TIMEOUT_S
     results = {}
     try:

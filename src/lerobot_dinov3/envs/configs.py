@@ -177,5 +177,7 @@ class PushtDPEnvConfig(EnvConfig):
 
         factory = partial(make_pusht_env, **self.gym_kwargs)
         return {
-            self.type: {0: build_vector_env(factory, n_envs, use_async_envs, preload=("lerobot_dinov3.envs.pusht_env",))}
+            self.type: {
+                0: build_vector_env(factory, n_envs, use_async_envs, preload=("lerobot_dinov3.envs.pusht_env",))
+            }
         }

@@ -111,7 +111,9 @@ class PushtDPEnv(gym.Env):
             state = dp_initial_state(int(seed) if seed is not None else int(self.np_random.integers(2**31)))
         state = np.asarray(state, dtype=np.float64).reshape(-1)
         if state.shape != (5,):
-            raise ValueError(f"a Push-T state has 5 values [agent_x, agent_y, block_x, block_y, angle], got {state.shape}")
+            raise ValueError(
+                f"a Push-T state has 5 values [agent_x, agent_y, block_x, block_y, angle], got {state.shape}"
+            )
         raw, _ = self._env.reset(options={"reset_to_state": state})
         self.initial_state = state
         self._t = 0

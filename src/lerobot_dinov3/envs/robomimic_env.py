@@ -49,8 +49,13 @@ logger = logging.getLogger(__name__)
 ABS_POSITION_BOUND = 2.0
 
 
-def make_robosuite_env(task: str, action_space: str = "delta", render: str = "fast", camera_size: int = ROBOMIMIC_IMAGE_SIZE,
-                       use_cameras: bool = True):
+def make_robosuite_env(
+    task: str,
+    action_space: str = "delta",
+    render: str = "fast",
+    camera_size: int = ROBOMIMIC_IMAGE_SIZE,
+    use_cameras: bool = True,
+):
     """Create the raw robosuite env exactly as evaluation and demo generation need it.
 
     Panda + OSC_POSE (robosuite's default_panda.json has robomimic's gains), 20 Hz, sparse reward,
@@ -252,7 +257,9 @@ class RobomimicEnv(gym.Env):
             except Exception as exc:  # noqa: BLE001 - any sim/controller error ends this episode only
                 failure = f"{type(exc).__name__}: {exc}"
         if failure is not None:
-            logger.warning("%s: simulator failure at step %d, episode counted as failed: %s", self.task, self._t, failure)
+            logger.warning(
+                "%s: simulator failure at step %d, episode counted as failed: %s", self.task, self._t, failure
+            )
             info = {"is_success": False, "sim_failure": failure}
             self._finished = (self._obs, 0.0, True, False, info)
             return self._obs, 0.0, True, False, info
@@ -291,7 +298,8 @@ class RobomimicEnv(gym.Env):
 
         data = self.sim_env.sim.data._data
         self._warning_counts = {
-            name: int(data.warning[int(getattr(mujoco.mjtWarning, name))].number) for name in _INSTABILITY_WARNINGS
+            name: int(data.warning[int(getattr(mujoco.mjtWarning, name))].number)
+            for name in _INSTABILITY_WARNINGS
         }
         self._last_time = float(data.time)
 
