@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from lerobot_dinov3.envs.controller_state import align_controllers
 from lerobot_dinov3.envs.rotations import axis_angle_to_rotation_6d, rotation_6d_to_axis_angle
 
 # env kwargs that only concern rendering or observations: a replay env needs neither.
@@ -156,25 +157,6 @@ def to_env_action(abs10: np.ndarray) -> np.ndarray:
     """10-d dataset action -> the 7-d [pos, rotvec, gripper] an absolute-OSC env steps with."""
     abs10 = np.asarray(abs10, dtype=np.float64)
     return np.concatenate([abs10[..., :3], rotation_6d_to_axis_angle(abs10[..., 3:9]), abs10[..., 9:]], axis=-1)
-
-
-def align_controllers(env) -> None:
-    """Make the controller's hidden per-episode state match an episode that *starts* in the current sim state.
-
-    Two pieces of controller state are not part of the flattened MuJoCo state, and both change the torques:
-    the OSC nullspace target `initial_joint` (set by reset() to that episode's noisy initial joints) and the
-    Panda gripper's command ramp `current_action` (zero after reset, +-0.2 per step). Without this, replaying
-    states[0] in a freshly reset env starts from another episode's nullspace target (measured: ~7-14 mm of
-    eef drift in 30 steps, which is why Diffusion Policy skips the first replay step).
-    """
-    robot = env.robots[0]
-    for arm in robot.arms:
-        controller = robot.part_controllers[arm]
-        controller.update(force=True)
-        controller.initial_joint = np.array(controller.joint_pos)
-        gripper = robot.gripper.get(arm) if isinstance(robot.gripper, dict) else None
-        if gripper is not None:
-            gripper.current_action = np.zeros(gripper.dof)
 
 
 @dataclass

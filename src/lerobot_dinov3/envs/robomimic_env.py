@@ -34,6 +34,7 @@ from lerobot_dinov3.envs.features import (
     ROBOMIMIC_TASK_DESCRIPTIONS,
     ROBOMIMIC_TASKS,
 )
+from lerobot_dinov3.envs.controller_state import align_controllers
 from lerobot_dinov3.envs.init_states import load_init_states, pick_init_state
 from lerobot_dinov3.envs.robosuite_render import apply_render_setting, ensure_render_setting
 from lerobot_dinov3.envs.rotations import (
@@ -235,6 +236,7 @@ class RobomimicEnv(gym.Env):
         env.sim.reset()
         env.sim.set_state_from_flattened(state)
         env.sim.forward()
+        align_controllers(env)
 
     def step(self, action):
         if self._finished is not None:

@@ -1,0 +1,163 @@
+"""Training-step time of `diffusion_dinov3` per encoder x regime, against LeRobot's built-in `diffusion`.
+
+Robomimic shapes: batch 64, two 84x84 cameras cropped to 76, 2 observation steps (256 images per step),
+9-d state, 10-d action, horizon 16, the study's U-Net (down_dims 128/256/512). Encoders are randomly
+initialised; "pretrained" ones are saved and re-loaded through the same `from_pretrained` path as real
+weights. Everything runs in one process on the same inputs, in interleaved rounds, so the printed ratios
+are comparable even though this shared machine's absolute speed drifts.
+
+A step is what lerobot-train does: forward, backward, grad-norm clip, optimizer step, zero_grad, and the
+policy's `update()` (our EMA). "identical settings" runs our ResNet-18 configuration exactly like the
+built-in (same optimizer, no EMA); "our options" adds what our defaults / flags turn on.
+
+    .venv/bin/python benchmarks/train_step.py [--rounds 3] [--only resnet18]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import platform
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+
+BATCH, CAMERAS = 64, ("observation.images.agentview", "observation.images.robot0_eye_in_hand")
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    amx = "amx_bf16" in Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else False
+    return (f"{cpu}, {torch.get_num_threads()} threads, AMX bf16: {amx}, torch {torch.__version__}, "
+            f"python {platform.python_version()}")  # fmt: skip
+
+
+def features():
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    inputs = {key: PolicyFeature(FeatureType.VISUAL, (3, 84, 84)) for key in CAMERAS}
+    inputs["observation.state"] = PolicyFeature(FeatureType.STATE, (9,))
+    return inputs, {"action": PolicyFeature(FeatureType.ACTION, (10,))}
+
+
+def batch(seed: int = 0) -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(seed)
+    data = {key: torch.randn(BATCH, 2, 3, 84, 84, generator=g) for key in CAMERAS}
+    data["observation.state"] = torch.randn(BATCH, 2, 9, generator=g)
+    data["action"] = torch.randn(BATCH, 16, 10, generator=g).clamp(-1, 1)
+    data["action_is_pad"] = torch.zeros(BATCH, 16, dtype=torch.bool)
+    return data
+
+
+SHARED = {"horizon": 16, "n_action_steps": 8, "crop_shape": (76, 76), "down_dims": (128, 256, 512),
+          "diffusion_step_embed_dim": 64, "use_group_norm": True, "pretrained_backbone_weights": None,
+          "device": "cpu"}  # fmt: skip
+
+
+def builtin_policy():
+    from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+    from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+
+    inputs, outputs = features()
+    return DiffusionPolicy(DiffusionConfig(input_features=inputs, output_features=outputs, **SHARED))
+
+
+def our_policy(encoder: str, regime: str, pretrained: dict[str, Path], **overrides):
+    from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    inputs, outputs = features()
+    settings = {**SHARED, "pretrained_backbone_weights": None, "vision_encoder": encoder, "encoder_regime": regime,
+                "pretrained_encoder": str(pretrained[encoder]), "use_ema": False, **overrides}  # fmt: skip
+    return DiffusionDinov3Policy(DiffusionDinov3Config(input_features=inputs, output_features=outputs, **settings))
+
+
+def save_random_pretrained(root: Path) -> dict[str, Path]:
+    import torchvision
+    from safetensors.torch import save_file
+    from transformers import DINOv3ViTModel
+
+    from lerobot_dinov3.policy.dinov3_architectures import DINOV3_ARCHITECTURES
+    from lerobot_dinov3.policy.pretrained_encoders import dinov3_config
+
+    DINOv3ViTModel(dinov3_config(DINOV3_ARCHITECTURES["dinov3_vits16"]["config"])).save_pretrained(root / "vits16")
+    (root / "resnet18").mkdir()
+    save_file(torchvision.models.resnet18().state_dict(), root / "resnet18" / "model.safetensors")
+    return {"dinov3_vits16": root / "vits16", "resnet18": root / "resnet18"}
+
+
+class Case:
+    def __init__(self, name: str, make, bf16: bool = False, fused: bool = False, channels_last: bool = False):
+        self.name, self.bf16, self.times = name, bf16, []
+        self.policy = make()
+        self.policy.train()
+        params = self.policy.get_optim_params()
+        self.optimizer = torch.optim.AdamW(params, lr=1e-4, weight_decay=1e-6, fused=True if fused else None)
+        self.channels_last = channels_last
+
+    def step(self, data: dict[str, torch.Tensor]) -> float:
+        if self.channels_last:
+            data = {k: v.contiguous(memory_format=torch.channels_last) if v.ndim == 4 else v for k, v in data.items()}
+        start = time.perf_counter()
+        self.policy.train()
+        autocast = torch.autocast("cpu", dtype=torch.bfloat16) if self.bf16 else contextlib.nullcontext()
+        with autocast:
+            loss, _ = self.policy.forward(data)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.policy.parameters(), 10.0)
+        self.optimizer.step()
+        self.optimizer.zero_grad()
+        if hasattr(self.policy, "update"):
+            self.policy.update()
+        return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=3, help="timed rounds per case (after one warm-up)")
+    parser.add_argument("--only", choices=["resnet18", "dinov3_vits16"], help="run one encoder's cases only")
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    print("machine:", machine())
+    with tempfile.TemporaryDirectory() as tmp:
+        pretrained = save_random_pretrained(Path(tmp))
+        cases = []
+        for bf16 in (False, True):
+            tag = "bf16" if bf16 else "fp32"
+            if args.only in (None, "resnet18"):
+                cases.append(Case(f"builtin diffusion ResNet-18 [{tag}]", builtin_policy, bf16))
+            for encoder in ("resnet18", "dinov3_vits16"):
+                if args.only not in (None, encoder):
+                    continue
+                for regime in ("scratch", "frozen", "finetune"):
+                    cases.append(Case(f"ours {encoder} {regime} [{tag}]",
+                                      lambda e=encoder, r=regime: our_policy(e, r, pretrained), bf16))  # fmt: skip
+            if args.only in (None, "resnet18"):
+                cases.append(Case(f"ours resnet18 scratch +EMA +fused AdamW [{tag}]",
+                                  lambda: our_policy("resnet18", "scratch", pretrained, use_ema=True), bf16, fused=True))
+        data = batch()
+        for case in cases:  # warm-up (allocator, oneDNN kernel selection)
+            case.step(data)
+        for _ in range(args.rounds):
+            for case in cases:
+                case.times.append(case.step(data))
+    medians = {c.name: statistics.median(c.times) for c in cases}
+    print(f"\nmedian seconds per training step (batch {BATCH}, {args.rounds} interleaved rounds)")
+    for case in cases:
+        base = medians.get(case.name.replace("ours resnet18 scratch +EMA +fused AdamW", "builtin diffusion ResNet-18")
+                           .replace("ours resnet18 scratch", "builtin diffusion ResNet-18"))  # fmt: skip
+        ratio = f"  {medians[case.name] / base:.2f}x built-in" if base and "builtin" not in case.name else ""
+        spread = f"(min {min(case.times):.3f}, max {max(case.times):.3f})"
+        print(f"  {case.name:<52s} {medians[case.name]:7.3f} s {spread}{ratio}")
+
+
+if __name__ == "__main__":
+    main()
