@@ -18,6 +18,7 @@ from lerobot_dinov3.envs.robomimic_env import make_robosuite_env
 from lerobot_dinov3.envs.robosuite_render import ensure_render_setting
 from lerobot_dinov3.experts.can import CanExpert
 from lerobot_dinov3.experts.lift import LiftExpert
+from lerobot_dinov3.experts.seeds import model_seed
 from lerobot_dinov3.experts.square import SquareExpert
 
 EXPERTS = {"lift": LiftExpert, "can": CanExpert, "square": SquareExpert}
@@ -106,8 +107,13 @@ class RobosuiteWorker:
         self.seed = seed
         self.noise = noise
         self.render_setting = render_setting
+        # Same model in both sims (see seeds.model_seed): the cube size of Lift is drawn at build time.
+        np.random.seed(model_seed(seed))
         self.env = make_robosuite_env(task, use_cameras=False)
-        self.camera_env = make_robosuite_env(task, render=render_setting) if render else None
+        self.camera_env = None
+        if render:
+            np.random.seed(model_seed(seed))
+            self.camera_env = make_robosuite_env(task, render=render_setting)
 
     def attempt(self, env_seed: int, rng: np.random.Generator) -> Rollout:
         rollout = run_expert(self.env, self.task, env_seed, rng, self.noise)

@@ -25,3 +25,14 @@ def attempt_seed(seed: int, attempt: int) -> int:
 def attempt_rng(seed: int, attempt: int) -> np.random.Generator:
     """The expert's own generator (noise, speed, offsets), independent of the env's global numpy RNG."""
     return np.random.default_rng([int(seed), int(attempt), 7])
+
+
+def model_seed(seed: int) -> int:
+    """Global-numpy seed set before *building* a robosuite env in any worker of run `seed`.
+
+    Some tasks randomise the model itself when the env is built (Lift draws the cube size, 2.0-2.2 cm):
+    seeding that the same way in every worker, and in both sims of a worker, gives every demo of a run
+    one model, so physics (camera-less sim), images (camera sim) and the stored model_file agree and the
+    file does not depend on --workers.
+    """
+    return int(np.random.SeedSequence([int(seed), 2**32 - 1]).generate_state(1)[0] >> 1)
