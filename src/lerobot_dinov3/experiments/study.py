@@ -1,0 +1,124 @@
+"""The DINOv3-Diffusion-Policy study's grid and settings, in one place.
+
+The grid is task x vision encoder x encoder regime (4 x 2 x 3 = 24 cells). The training settings are the
+appendix configuration of the paper (../shared/seed/: Diffusion Policy's CNN recipe with the small U-Net),
+translated to `lerobot-train` fields; the evaluation protocol is Diffusion Policy's (test rollouts from
+seeds 100000.., train rollouts from the dataset's own initial states). `write_configs` turns this module
+into the `configs/*.json` files and the grid reads the same values, so the two cannot drift apart.
+
+Kept free of heavy imports: `lerobot-dinov3 --help` imports it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+ENCODERS = ("resnet18", "dinov3_vits16")
+REGIMES = ("scratch", "frozen", "finetune")
+SPLITS = ("train", "test")
+
+# Diffusion Policy's test rollouts start at seed 100000 (`test_start_seed`); train rollouts replay the
+# initial states of the first dataset episodes (`train_start_idx: 0`), i.e. lerobot-eval's --seed=0 with
+# --env.init_states_path (episode seeded s starts from stored state s % n_states).
+TEST_START_SEED = 100_000
+TRAIN_START_SEED = 0
+PAPER_TEST_ROLLOUTS = 10  # the appendix's env_runner n_test (Table I rests on these)
+PAPER_TRAIN_ROLLOUTS = 6  # n_train
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    name: str  # grid name: pusht | lift | can | square
+    env_type: str  # --env.type
+    env_task: str | None  # --env.task (None: the env's only task)
+    image_size: int  # dataset/env image side in pixels
+    crop: int  # random crop at train time, centre crop at eval (Diffusion Policy)
+    action_space: str | None  # robomimic: abs (the appendix's 10-d action); None: the env has one
+    reference_episodes: int  # size of the study's dataset, to turn epochs into steps in the configs
+    reference_frames: int
+
+
+TASKS: dict[str, TaskSpec] = {
+    # Push-T: 96 px images cropped to 84 (DP's pusht_image config); 206 episodes / 25,650 frames.
+    "pusht": TaskSpec("pusht", "pusht_dp", None, 96, 84, None, 206, 25_650),
+    # robomimic ph: 84 px images cropped to 76, 200 demos each. Frame totals for Lift and Can are
+    # approximate (200 x robomimic's mean demo lengths 48 / 116); Square's is 30,154. The grid recomputes
+    # the steps from the actual dataset when run with --epochs.
+    "lift": TaskSpec("lift", "robomimic", "lift", 84, 76, "abs", 200, 9_666),
+    "can": TaskSpec("can", "robomimic", "can", 84, 76, "abs", 200, 23_207),
+    "square": TaskSpec("square", "robomimic", "square", 84, 76, "abs", 200, 30_154),
+}
+
+# ---- the appendix's optimisation settings ---------------------------------------------------------------
+
+# The appendix trains with dataloader batch 16 and gradient_accumulate_every 2, i.e. one AdamW step per 32
+# samples on the mean loss. lerobot-train has no gradient accumulation; one batch of 32 gives the same
+# update (the encoders use GroupNorm, so no statistic depends on the micro-batch split).
+BATCH_SIZE = 32
+EPOCHS = 100  # num_epochs
+CHECKPOINT_EVERY_EPOCHS = 20  # checkpoint_every / rollout_every
+SEED = 42
+NUM_WORKERS = 4
+# Diffusion Policy's sampler yields len - (horizon - n_action_steps - n_obs_steps + 1) = len - 7 windows
+# per episode; LeRobot's `drop_n_last_frames=7` does the same.
+DROPPED_FRAMES_PER_EPISODE = 7
+
+POLICY_SETTINGS: dict = {
+    "type": "diffusion_dinov3",
+    "n_obs_steps": 2,
+    "horizon": 16,
+    "n_action_steps": 8,
+    "down_dims": [128, 256, 512],
+    "diffusion_step_embed_dim": 64,
+    "kernel_size": 5,
+    "n_groups": 8,
+    "use_film_scale_modulation": True,
+    "noise_scheduler_type": "DDPM",
+    "num_train_timesteps": 100,
+    "num_inference_steps": 100,
+    "beta_schedule": "squaredcos_cap_v2",
+    "beta_start": 0.0001,
+    "beta_end": 0.02,
+    "prediction_type": "epsilon",
+    "clip_sample": True,
+    "crop_is_random": True,
+    "use_group_norm": True,
+    "use_separate_rgb_encoder_per_camera": True,  # share_rgb_model: False
+    "use_ema": True,
+    "ema_power": 0.75,
+    "ema_inv_gamma": 1.0,
+    "ema_min_decay": 0.0,
+    "ema_max_decay": 0.9999,
+    "ema_update_after_step": 0,
+    "optimizer_lr": 1.0e-4,
+    "optimizer_betas": [0.95, 0.999],
+    "optimizer_eps": 1.0e-8,
+    "optimizer_weight_decay": 1.0e-6,
+    "scheduler_name": "cosine",
+    "scheduler_warmup_steps": 500,
+    # The appendix finetunes with the policy's learning rate (one optimizer group).
+    "encoder_lr_scale": 1.0,
+    "push_to_hub": False,  # push with `lerobot-dinov3 push`, or override with --policy.push_to_hub=true
+}
+
+# Weights the study's pretrained regimes start from (the policy's own defaults, written out).
+PRETRAINED_SOURCES = {
+    "resnet18": "torchvision:IMAGENET1K_V1",  # ImageNet-1k
+    "dinov3_vits16": "facebook/dinov3-vits16-pretrain-lvd1689m",  # LVD-1689M, gated on the Hub
+}
+
+
+def steps_for_epochs(epochs: float, episodes: int, frames: int, batch_size: int = BATCH_SIZE) -> int:
+    """Optimizer steps for `epochs` passes over a dataset of `episodes` episodes and `frames` frames."""
+    samples = max(1, frames - DROPPED_FRAMES_PER_EPISODE * episodes)
+    return max(1, math.ceil(epochs * samples / batch_size))
+
+
+def reference_steps(task: str) -> int:
+    spec = TASKS[task]
+    return steps_for_epochs(EPOCHS, spec.reference_episodes, spec.reference_frames)
+
+
+def config_name(task: str, encoder: str, regime: str) -> str:
+    return f"{task}_{encoder}_{regime}.json"

@@ -1,0 +1,101 @@
+"""Write the 24 `lerobot-train --config_path` files of the study's grid into `experiments/configs/`.
+
+    python -m lerobot_dinov3.experiments.write_configs          # (re)write them
+    python -m lerobot_dinov3.experiments.write_configs --check  # exit 1 if a committed file differs
+
+The files are generated from `study.py` (never edited by hand) so they cannot drift from what the grid
+runs; a test checks the committed files equal the generated ones and parse with lerobot-train's parser.
+
+JSON, not YAML: `TrainPipelineConfig.from_pretrained`, which lerobot-train uses for --config_path, parses
+the file under `draccus.config_type("json")`.
+
+Each file leaves the dataset location open (`dataset.root: null`). Use one with a converted dataset:
+
+    lerobot-train --config_path=.../configs/lift_dinov3_vits16_finetune.json \\
+        --dataset.root=data/lift_ph_abs --output_dir=outputs/lift_dinov3_finetune
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from lerobot_dinov3.experiments import study
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+
+
+def train_config(task: str, encoder: str, regime: str) -> dict:
+    spec = study.TASKS[task]
+    steps = study.reference_steps(task)
+    policy = dict(study.POLICY_SETTINGS)
+    policy.update(vision_encoder=encoder, encoder_regime=regime, crop_shape=[spec.crop, spec.crop])
+    if regime != "scratch":
+        policy["pretrained_encoder"] = study.PRETRAINED_SOURCES[encoder]
+    env: dict = {"type": spec.env_type}
+    if spec.env_task is not None:
+        env["task"] = spec.env_task
+    if spec.action_space is not None:
+        env["action_space"] = spec.action_space
+    return {
+        # The converted dataset: pass --dataset.root=<dir written by `lerobot-dinov3 convert`>.
+        "dataset": {"repo_id": f"local/{task}", "root": None, "video_backend": "pyav", "use_imagenet_stats": True},
+        # Recorded for `lerobot-eval` and for users who want lerobot-train's periodic sim eval
+        # (--env_eval_freq=N); the grid evaluates checkpoints with lerobot-eval instead.
+        "env": env,
+        "policy": policy,
+        "output_dir": None,
+        "job_name": f"{task}_{encoder}_{regime}",
+        "seed": study.SEED,
+        "batch_size": study.BATCH_SIZE,
+        "num_workers": study.NUM_WORKERS,
+        "steps": steps,
+        "save_freq": max(1, steps * study.CHECKPOINT_EVERY_EPOCHS // study.EPOCHS),
+        "env_eval_freq": 0,
+        "log_freq": 100,
+        "wandb": {"enable": False},
+    }
+
+
+def render(config: dict) -> str:
+    return json.dumps(config, indent=2) + "\n"
+
+
+def expected_files() -> dict[str, str]:
+    return {
+        study.config_name(task, encoder, regime): render(train_config(task, encoder, regime))
+        for task in study.TASKS
+        for encoder in study.ENCODERS
+        for regime in study.REGIMES
+    }
+
+
+def config_path(task: str, encoder: str, regime: str) -> Path:
+    return CONFIG_DIR / study.config_name(task, encoder, regime)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="only compare; exit 1 if a file is missing or differs")
+    parser.add_argument("--out", type=Path, default=CONFIG_DIR)
+    args = parser.parse_args(argv)
+    files = expected_files()
+    if args.check:
+        stale = [n for n, text in files.items() if not (args.out / n).is_file() or (args.out / n).read_text() != text]
+        extra = sorted(p.name for p in args.out.glob("*.json") if p.name not in files)
+        for name in stale:
+            print(f"out of date: {args.out / name}", file=sys.stderr)
+        for name in extra:
+            print(f"not generated: {args.out / name}", file=sys.stderr)
+        return 1 if stale or extra else 0
+    args.out.mkdir(parents=True, exist_ok=True)
+    for name, text in files.items():
+        (args.out / name).write_text(text)
+    print(f"wrote {len(files)} configs to {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
