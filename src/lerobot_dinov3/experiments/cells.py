@@ -1,0 +1,151 @@
+"""A grid cell on disk: where its training, evaluations, logs and status live, shared by grid and report.
+
+    RUNS_DIR/grid.json                               what the last `grid` call asked for (for the report)
+    RUNS_DIR/<task>/<encoder>/<regime>/
+        train/                                       lerobot-train --output_dir (checkpoints/<step>/...)
+        eval/<split>_step_<N>/eval_info.json         lerobot-eval --output_dir (+ videos/)
+        logs/train.log, logs/eval_<split>_step_<N>.log
+        status.json                                  the cell's last state: running / failed / weights_unavailable / done
+        done.json                                    written last, when every evaluation has finished
+
+The status is a file, not a guess from what exists, so a report can tell "weights unavailable" and
+"failed" from "not run", and a re-run can trust that a cell with done.json is complete.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+DONE = "done"
+RUNNING = "running"
+FAILED = "failed"
+WEIGHTS_UNAVAILABLE = "weights_unavailable"
+NOT_RUN = "not_run"
+
+GRID_MANIFEST = "grid.json"
+_EVAL_DIR = re.compile(r"^(?P<split>[a-z]+)_step_(?P<step>\d+)$")
+
+
+def write_json_atomic(path: Path, data: dict) -> None:
+    """Write via a temp file + rename, so a killed run never leaves a half-written status behind."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    os.replace(tmp, path)
+
+
+@dataclass(frozen=True)
+class Cell:
+    runs_dir: Path
+    task: str
+    encoder: str
+    regime: str
+
+    @property
+    def name(self) -> str:
+        return f"{self.task}/{self.encoder}/{self.regime}"
+
+    @property
+    def dir(self) -> Path:
+        return self.runs_dir / self.task / self.encoder / self.regime
+
+    @property
+    def train_dir(self) -> Path:
+        return self.dir / "train"
+
+    @property
+    def logs_dir(self) -> Path:
+        return self.dir / "logs"
+
+    @property
+    def status_file(self) -> Path:
+        return self.dir / "status.json"
+
+    @property
+    def done_file(self) -> Path:
+        return self.dir / "done.json"
+
+    def eval_dir(self, split: str, step: int) -> Path:
+        return self.dir / "eval" / f"{split}_step_{step:06d}"
+
+    # ---- state -----------------------------------------------------------------------------------------
+
+    def is_done(self) -> bool:
+        return self.done_file.is_file()
+
+    def status(self) -> dict:
+        """{"status": ..., "message": ...}; done.json wins, a missing file means not run."""
+        if self.done_file.is_file():
+            return {"status": DONE, **json.loads(self.done_file.read_text())}
+        if self.status_file.is_file():
+            return json.loads(self.status_file.read_text())
+        return {"status": NOT_RUN}
+
+    def set_status(self, status: str, message: str = "", **extra) -> None:
+        write_json_atomic(self.status_file, {"status": status, "message": message, "time": time.time(), **extra})
+
+    def mark_done(self, **summary) -> None:
+        write_json_atomic(self.status_file, {"status": DONE, "message": "", "time": time.time()})
+        write_json_atomic(self.done_file, {"time": time.time(), **summary})  # last: the cell is complete
+
+    def checkpoints(self) -> dict[int, Path]:
+        """Complete checkpoints by step.
+
+        lerobot-train points `checkpoints/last` at a checkpoint only after writing all of it, so a
+        checkpoint newer than `last` was being written when training was killed and is left out (as is
+        any directory missing the files a resume and an evaluation read).
+        """
+        root = self.train_dir / "checkpoints"
+        last = root / "last"
+        if not last.is_symlink() or not last.resolve().is_dir() or not last.resolve().name.isdigit():
+            return {}
+        last_step = int(last.resolve().name)
+        found = {}
+        for path in root.iterdir():
+            if path.is_symlink() or not path.name.isdigit() or int(path.name) > last_step:
+                continue
+            model = path / "pretrained_model"
+            state = path / "training_state"
+            if all((model / f).is_file() for f in ("config.json", "model.safetensors", "train_config.json")) and (
+                state / "training_step.json"
+            ).is_file():
+                found[int(path.name)] = path
+        return dict(sorted(found.items()))
+
+    def partial_checkpoints(self) -> list[Path]:
+        """Checkpoint directories that `checkpoints()` does not count (left by a killed run)."""
+        root = self.train_dir / "checkpoints"
+        complete = set(self.checkpoints().values())
+        if not root.is_dir():
+            return []
+        return sorted(p for p in root.iterdir() if p.name.isdigit() and not p.is_symlink() and p not in complete)
+
+    def evals(self) -> dict[tuple[str, int], Path]:
+        """Finished evaluations (eval_info.json present) by (split, step)."""
+        found = {}
+        root = self.dir / "eval"
+        if root.is_dir():
+            for path in sorted(root.iterdir()):
+                match = _EVAL_DIR.match(path.name)
+                if match and (path / "eval_info.json").is_file():
+                    found[(match["split"], int(match["step"]))] = path
+        return found
+
+
+def cells_under(runs_dir: Path) -> list[Cell]:
+    """Every cell directory under RUNS_DIR (three levels: task/encoder/regime with a status or train dir)."""
+    cells = []
+    for status in sorted(runs_dir.glob("*/*/*/status.json")):
+        regime_dir = status.parent
+        cells.append(Cell(runs_dir, regime_dir.parent.parent.name, regime_dir.parent.name, regime_dir.name))
+    return cells
+
+
+def read_manifest(runs_dir: Path) -> dict:
+    path = runs_dir / GRID_MANIFEST
+    return json.loads(path.read_text()) if path.is_file() else {}

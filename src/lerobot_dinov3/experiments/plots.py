@@ -1,0 +1,91 @@
+"""PNG plots of success against training steps: one per cell, plus an overview of all cells.
+
+Success rates are drawn with their 95% Wilson intervals (a 2/10 and a 20/100 are not the same evidence);
+Push-T cells add the coverage score; the paper's Table I value is a dotted line per split. matplotlib's
+Agg backend is selected explicitly, so plotting works on headless machines and in CI.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lerobot_dinov3.experiments.paper_table import ARCHITECTURES, REGIME_LABELS, TASK_LABELS, paper_value
+from lerobot_dinov3.experiments.results import CellResults, ci
+
+SPLIT_COLORS = {"test": "tab:blue", "train": "tab:orange"}
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _title(res: CellResults) -> str:
+    cell = res.cell
+    return f"{TASK_LABELS[cell.task]} · {ARCHITECTURES[cell.encoder][0]} · {REGIME_LABELS[cell.regime]}"
+
+
+def _draw(ax, res: CellResults, splits: tuple[str, ...] = ("test", "train"), legend: bool = True) -> None:
+    pusht = res.cell.task == "pusht"
+    for split in splits:
+        curve = res.curve(split)
+        color = SPLIT_COLORS[split]
+        if curve:
+            steps = [s for s, _ in curve]
+            rates = [r.success_rate for _, r in curve]
+            lows = [rate - ci(r)[0] for (_, r), rate in zip(curve, rates, strict=True)]
+            highs = [ci(r)[1] - rate for (_, r), rate in zip(curve, rates, strict=True)]
+            ax.errorbar(steps, rates, yerr=[lows, highs], color=color, marker="o", capsize=3,
+                        label=f"{split} success (95% CI)")  # fmt: skip
+            if pusht:
+                ax.plot(steps, [r.avg_max_reward for _, r in curve], color=color, linestyle="--", marker="s",
+                        label=f"{split} coverage")  # fmt: skip
+        paper = paper_value(res.cell.task, res.cell.encoder, split, res.cell.regime)
+        if paper is not None:
+            ax.axhline(paper, color=color, linestyle=":", linewidth=1, label=f"paper {split}")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("training step")
+    ax.set_ylabel("coverage / success" if pusht else "success rate")
+    ax.grid(alpha=0.3)
+    if not res.evals:
+        ax.text(0.5, 0.5, res.state.replace("_", " "), ha="center", va="center", transform=ax.transAxes)
+    if legend:
+        ax.legend(fontsize=7, loc="best")
+
+
+def plot_cell(res: CellResults, path: Path) -> Path:
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5, 3.4), dpi=110)
+    _draw(ax, res)
+    ax.set_title(_title(res), fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_overview(rows: list[tuple[str, str]], regimes: list[str], results: dict, path: Path) -> Path:
+    """One panel per cell: rows are (task, encoder), columns the regimes, as in Table I."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(rows), len(regimes), figsize=(3.6 * len(regimes), 2.6 * len(rows)), dpi=100,
+                             squeeze=False, sharey=True)  # fmt: skip
+    for i, (task, encoder) in enumerate(rows):
+        for j, regime in enumerate(regimes):
+            ax = axes[i][j]
+            res = results.get((task, encoder, regime))
+            if res is None:
+                ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes)
+                ax.set_xticks([])
+            else:
+                _draw(ax, res, legend=(i == 0 and j == 0))
+            ax.set_title(f"{TASK_LABELS[task]} · {ARCHITECTURES[encoder][0]} · {REGIME_LABELS[regime]}", fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
