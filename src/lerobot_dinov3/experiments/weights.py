@@ -1,0 +1,34 @@
+"""Can a cell's pretrained encoder weights be loaded here? Asked before a frozen/finetune cell trains.
+
+The check loads the weights exactly the way the policy will (same functions, same environment), so a
+gated DINOv3 repo without a token, an offline machine, or a missing torchvision cache file is found in
+seconds, before any training starts, and the cell is recorded as `weights_unavailable` with the
+policy's own actionable message instead of failing later or being skipped silently.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+
+@cache
+def pretrained_weights_problem(encoder: str, source: str) -> str | None:
+    """None if `source` loads for `encoder`, otherwise the one-paragraph reason (no traceback)."""
+    from lerobot_dinov3.policy.configuration_diffusion_dinov3 import RESNET_ENCODERS
+    from lerobot_dinov3.policy.pretrained_encoders import PretrainedEncoderError, _read_resnet_state_dict, load_dinov3
+
+    try:
+        if encoder in RESNET_ENCODERS:
+            _read_resnet_state_dict(source)
+        else:
+            load_dinov3(source)
+    except PretrainedEncoderError as err:
+        return str(err)
+    except Exception as err:  # anything else the loaders did not anticipate is still "cannot load"
+        return f"Could not load the pretrained {encoder} weights from {source!r} ({type(err).__name__}: {err})"
+    return None
+
+
+# What lerobot-train prints when the encoder cannot be loaded after all (e.g. the check passed on a
+# cached file that the training process cannot read): the cell is then also `weights_unavailable`.
+TRAIN_LOG_MARKERS = ("PretrainedEncoderError", "Could not load the pretrained", "Could not download torchvision's")

@@ -1,0 +1,342 @@
+"""`lerobot-dinov3 grid`: planning and commands (fast), and a real 1-cell grid end to end (slow).
+
+The slow test runs the grid as a user would, in its own process group, on a tiny converted Lift dataset
+whose initial states are real robosuite Lift states: it kills the whole group with SIGKILL once the first
+checkpoint exists, re-runs (training resumes from that checkpoint, then lerobot-eval runs the test and
+train rows), runs a third time (the finished cell is skipped), and checks the report's table and plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import make_robomimic_like_dataset, subprocess_env
+from lerobot_dinov3.cli import UserError, main
+from lerobot_dinov3.envs.init_states import save_init_states
+from lerobot_dinov3.experiments import cells as C
+from lerobot_dinov3.experiments import grid_cli
+
+TOKEN = "hf_gridsecret_0123456789abcdef"
+
+
+@pytest.fixture(scope="module")
+def lift_dataset(tmp_path_factory) -> Path:
+    """Tiny Lift-shaped dataset (10-d abs actions) with 2 stored initial states of Lift's 32-value size."""
+    root = make_robomimic_like_dataset(tmp_path_factory.mktemp("grid_data") / "lift_tiny", episodes=2, frames=24)
+    save_init_states(root, {0: np.zeros(32), 1: np.zeros(32)})
+    return root
+
+
+def grid_args(out: Path, *extra: str) -> argparse.Namespace:
+    parser = argparse.ArgumentParser()
+    grid_cli.add_arguments(parser)
+    return parser.parse_args(["--out", str(out), *extra])
+
+
+def plan_for(tmp_path, dataset, *extra):
+    plan = grid_cli.make_plan(grid_args(tmp_path / "runs", "--tasks", "lift", "--dataset", f"lift={dataset}", *extra))
+    plan.scripts = {"lerobot-train": "lerobot-train", "lerobot-eval": "lerobot-eval"}
+    return plan
+
+
+def test_plan_budget_and_eval_steps(tmp_path, lift_dataset):
+    plan = plan_for(tmp_path, lift_dataset, "--steps", "10", "--save-every", "2", "--eval-every", "4")
+    assert len(plan.cells) == 6  # lift x {dinov3_vits16, resnet18} x 3 regimes
+    assert plan.steps["lift"] == 10 and plan.save_every["lift"] == 2
+    assert plan.eval_steps["lift"] == [4, 8, 10]  # every 4, and always the final checkpoint
+    assert plan.datasets["lift"].action_space == "abs"
+    # train rows: at most one rollout per stored initial state; test rows: as asked
+    assert plan.episodes[("lift", "test")] == 50 and plan.episodes[("lift", "train")] == 2
+    # --epochs: steps from the dataset (2 episodes x 24 frames -> 2 x 17 windows), batch 2
+    plan = plan_for(tmp_path, lift_dataset, "--epochs", "3", "--batch-size", "2")
+    assert plan.steps["lift"] == 3 * 34 // 2 and plan.save_every["lift"] == 11  # a fifth, rounded up
+
+
+def test_commands_follow_the_protocol(tmp_path, lift_dataset):
+    plan = plan_for(tmp_path, lift_dataset, "--regimes", "frozen", "--encoders", "resnet18", "--steps", "6",
+                    "--pretrained", "resnet18=/weights/r18", "--device", "cpu", "--train-arg=--num_workers=0",
+                    "--eval-arg=--env.episode_length=5", "--eval-episodes", "3")  # fmt: skip
+    cell = plan.cells[0]
+    train = grid_cli.train_command(plan, cell, None)
+    assert train[1].startswith("--config_path=") and train[1].endswith("configs/lift_resnet18_frozen.json")
+    for flag in (f"--dataset.root={lift_dataset}", f"--output_dir={cell.train_dir}", "--steps=6", "--save_freq=2",
+                 "--env.action_space=abs", "--policy.pretrained_encoder=/weights/r18", "--policy.device=cpu",
+                 "--num_workers=0"):  # fmt: skip
+        assert flag in train
+    ckpt = cell.train_dir / "checkpoints" / "000002"
+    resume = grid_cli.train_command(plan, cell, ckpt)
+    assert resume[1:3] == ["--resume=true", f"--config_path={ckpt}/pretrained_model/train_config.json"]
+    test = grid_cli.eval_command(plan, cell, ckpt, "test", cell.eval_dir("test", 2))
+    assert "--seed=100000" in test and "--eval.n_episodes=3" in test
+    assert not any(a.startswith("--env.init_states_path") for a in test)
+    assert f"--output_dir={cell.dir}/eval/test_step_000002" in test and "--env.episode_length=5" in test
+    train_rows = grid_cli.eval_command(plan, cell, ckpt, "train", cell.eval_dir("train", 2))
+    assert "--seed=0" in train_rows and f"--env.init_states_path={lift_dataset}" in train_rows
+    assert "--eval.n_episodes=2" in train_rows  # 2 stored initial states
+    assert f"--policy.path={ckpt}/pretrained_model" in train_rows and "--env.task=lift" in train_rows
+
+
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--tasks", "lift,can"], "no dataset for can"),
+        (["--tasks", "lift", "--steps", "10", "--save-every", "3", "--eval-every", "4"], "multiple of --save-every"),
+        (["--tasks", "lift", "--encoders", "vit_huge"], "unknown encoder vit_huge"),
+        (["--tasks", "lift", "--pretrained", "resnet18"], "expects KEY=VALUE"),
+        (["--tasks", "lift", "--steps", "0"], "--steps must be positive"),
+    ],
+)
+def test_bad_grid_input(tmp_path, lift_dataset, extra, message):
+    with pytest.raises(UserError, match=message):
+        grid_cli.make_plan(grid_args(tmp_path / "runs", "--dataset", f"lift={lift_dataset}", *extra))
+
+
+def test_dataset_checks(tmp_path, lift_dataset):
+    args = grid_args(tmp_path / "runs", "--tasks", "square", "--dataset", f"square={lift_dataset}")
+    with pytest.raises(UserError, match="32-value states, but square states have 45"):
+        grid_cli.make_plan(args)
+    bare = make_robomimic_like_dataset(tmp_path / "no_states", episodes=1, frames=10)
+    args = grid_args(tmp_path / "runs", "--tasks", "lift", "--datasets-dir", str(tmp_path), "--dataset", f"lift={bare}")
+    with pytest.raises(UserError, match="no meta/init_states.npz.*--splits test"):
+        grid_cli.make_plan(args)
+    assert grid_cli.make_plan(grid_args(tmp_path / "r", "--tasks", "lift", "--dataset", f"lift={bare}",
+                                        "--splits", "test")).datasets["lift"].init_states == 0  # fmt: skip
+    with pytest.raises(UserError, match="not a converted LeRobot dataset"):
+        grid_cli.make_plan(grid_args(tmp_path / "runs", "--tasks", "pusht", "--dataset", f"pusht={tmp_path}"))
+
+
+def test_unloadable_weights_are_reported_not_skipped(tmp_path, lift_dataset, capsys):
+    runs = tmp_path / "runs"
+    code = main(["grid", "--tasks", "lift", "--encoders", "resnet18", "--regimes", "frozen", "--steps", "2",
+                 "--dataset", f"lift={lift_dataset}", "--pretrained", f"resnet18={tmp_path / 'nowhere'}",
+                 "--out", str(runs), "--no-progress"])  # fmt: skip
+    assert code == 0
+    out = capsys.readouterr().out
+    assert "lift/resnet18/frozen: weights_unavailable" in out and "1 weights unavailable" in out
+    cell = C.Cell(runs.resolve(), "lift", "resnet18", "frozen")
+    status = cell.status()
+    assert status["status"] == C.WEIGHTS_UNAVAILABLE and "nowhere" in status["message"]
+    assert not cell.train_dir.exists()  # nothing was trained with random weights instead
+    manifest = json.loads((runs / "grid.json").read_text())
+    assert manifest["cells"] == [["lift", "resnet18", "frozen"]]
+
+
+def test_logs_never_contain_the_token(tmp_path):
+    from lerobot_dinov3.experiments.logged_run import run_logged
+
+    env = {**os.environ, "HF_TOKEN": TOKEN}
+    code = run_logged([sys.executable, "-c", f"print('token is {TOKEN}'); import sys; sys.exit(3)"],
+                      tmp_path / "x.log", env)  # fmt: skip
+    text = (tmp_path / "x.log").read_text()
+    assert code == 3 and TOKEN not in text and "token is ***" in text and "exit code 3" in text
+
+
+# ---- end to end ----------------------------------------------------------------------------------------
+
+STEPS, SAVE_EVERY = 8, 4
+
+
+@pytest.fixture(scope="module")
+def real_lift_dataset(tmp_path_factory) -> Path:
+    """The tiny dataset with real robosuite Lift initial states (what the converter stores)."""
+    from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
+
+    root = make_robomimic_like_dataset(tmp_path_factory.mktemp("grid_e2e_data") / "lift_tiny", episodes=2, frames=24)
+    env = RobomimicEnv(task="lift", action_space="abs")
+    states = {}
+    for episode in range(2):
+        env.reset(seed=episode)
+        states[episode] = env.get_state()
+    env.close()
+    save_init_states(root, states)
+    return root
+
+
+def grid_argv(dataset: Path, runs: Path) -> list[str]:
+    return [
+        "grid", "--tasks", "lift", "--encoders", "resnet18", "--regimes", "scratch", "--dataset", f"lift={dataset}",
+        "--out", str(runs), "--steps", str(STEPS), "--save-every", str(SAVE_EVERY), "--eval-every", str(STEPS),
+        "--eval-episodes", "2", "--batch-size", "2", "--device", "cpu", "--eval-batch-size", "1",
+        "--train-arg=--num_workers=0", "--train-arg=--log_freq=1", "--train-arg=--policy.down_dims=[16,32,64]",
+        "--train-arg=--policy.use_separate_rgb_encoder_per_camera=false",
+        "--eval-arg=--env.episode_length=8", "--eval-arg=--policy.num_inference_steps=4",
+    ]  # fmt: skip
+
+
+def main_captured(argv: list[str]) -> tuple[int, str]:
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), contextlib.redirect_stderr(buf):
+        code = main(argv)
+    return code, buf.getvalue()
+
+
+@pytest.fixture(scope="module")
+def grid_runs(tmp_path_factory, real_lift_dataset):
+    runs = tmp_path_factory.mktemp("grid_e2e") / "runs"
+    cell = C.Cell(runs, "lift", "resnet18", "scratch")
+    logs = {}
+
+    # 1: the command a user runs, in its own process group, killed (SIGKILL to the whole group: grid and
+    # lerobot-train) as soon as the first checkpoint is complete
+    with (runs.parent / "run1.log").open("w") as log:
+        proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *grid_argv(real_lift_dataset, runs)],
+                                env=subprocess_env(HF_TOKEN=TOKEN), stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)  # fmt: skip
+        deadline = time.monotonic() + 240
+        while not cell.checkpoints() and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        logs["killed_at"] = sorted(cell.checkpoints())
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    logs["run1"] = (runs.parent / "run1.log").read_text()
+
+    # 2: resumes the training, then evaluates; 3: skips the finished cell; then the report. In this process
+    # (the subprocesses it starts are the real console scripts) to spare two interpreter start-ups.
+    saved = os.environ.get("HF_TOKEN")
+    os.environ["HF_TOKEN"] = TOKEN
+    try:
+        logs["run2"] = main_captured(grid_argv(real_lift_dataset, runs))
+        logs["run3"] = main_captured(grid_argv(real_lift_dataset, runs))
+        logs["report"] = main_captured(["report", str(runs)])
+    finally:
+        if saved is None:
+            os.environ.pop("HF_TOKEN")
+        else:
+            os.environ["HF_TOKEN"] = saved
+    return runs, cell, logs
+
+
+@pytest.mark.slow
+def test_killed_training_resumes_from_its_checkpoint(grid_runs):
+    runs, cell, logs = grid_runs
+    assert logs["killed_at"] == [SAVE_EVERY], f"expected to kill after the first checkpoint: {logs['killed_at']}"
+    assert "lift/resnet18/scratch train" in logs["run1"] and "cell" in logs["run1"]  # tqdm over cells
+    code, output = logs["run2"]
+    assert code == 0, output[-4000:]
+    assert f"resuming training from step {SAVE_EVERY}" in output
+    train_log = (cell.logs_dir / "train.log").read_text()
+    first, _, resumed = train_log.partition(f"===== grid: resuming from checkpoint {SAVE_EVERY:06d}")
+    assert resumed, train_log[-3000:]
+    assert "--resume=true" in resumed and f"checkpoints/{SAVE_EVERY:06d}/pretrained_model/train_config.json" in resumed
+    steps_after = [int(s) for s in re.findall(r"\bstep:(\d+)\b", resumed)]
+    assert steps_after and min(steps_after) == SAVE_EVERY + 1 and max(steps_after) == STEPS  # continues, not restarts
+    assert sorted(cell.checkpoints()) == [4, 8]
+
+
+@pytest.mark.slow
+def test_grid_evaluates_test_and_train_rows(grid_runs):
+    runs, cell, logs = grid_runs
+    assert logs["run2"][0] == 0, logs["run2"][1][-4000:]
+    assert cell.is_done() and cell.status()["status"] == C.DONE
+    assert sorted(cell.evals()) == [("test", STEPS), ("train", STEPS)]
+    for split in ("test", "train"):
+        info = json.loads((cell.eval_dir(split, STEPS) / "eval_info.json").read_text())
+        assert info["overall"]["n_episodes"] == 2
+        assert list((cell.eval_dir(split, STEPS) / "videos").rglob("*.mp4"))
+        log = (cell.logs_dir / f"eval_{split}_step_{STEPS:06d}.log").read_text()
+        assert ("--seed=100000" in log) == (split == "test")
+        assert ("--env.init_states_path=" in log) == (split == "train")
+    for text in [p.read_text() for p in cell.logs_dir.glob("*.log")] + [logs["run1"], logs["run2"][1]]:
+        assert TOKEN not in text
+
+
+@pytest.mark.slow
+def test_second_run_skips_the_finished_cell(grid_runs):
+    runs, cell, logs = grid_runs
+    code, output = logs["run3"]
+    assert code == 0, output[-3000:]
+    assert "lift/resnet18/scratch: skipped" in output and "1 skipped" in output
+    headers = (cell.logs_dir / "train.log").read_text().count("===== 20")
+    assert headers == 2  # the killed run and the resumed one; nothing started for the skipped cell
+    assert (cell.logs_dir / f"eval_test_step_{STEPS:06d}.log").read_text().count("===== 20") == 1
+
+
+@pytest.mark.slow
+def test_report_of_the_grid(grid_runs):
+    runs, cell, logs = grid_runs
+    code, output = logs["report"]
+    assert code == 0, output[-3000:]
+    md = (runs / "report" / "report.md").read_text()
+    test_row = next(line for line in md.splitlines() if line.startswith("| Lift | ResNet18 | Test |"))
+    assert re.search(r"\| 0\.\d\d \[0\.\d\d, \d\.\d\d\] \(\d/2\) · paper 1\.00 \| Imagenet-1k \| 11\.7M \|", test_row)
+    assert "not run · paper 1.00" in test_row  # frozen and finetune were not part of this grid
+    assert f"- Lift: {STEPS} steps, rollouts per checkpoint: test 2, train 2" in md
+    assert re.findall(r"\]\(([^)]+\.mp4)\)", md)
+    for name in ("lift_resnet18_scratch.png", "overview.png"):
+        assert (runs / "report" / "plots" / name).read_bytes()[:4] == b"\x89PNG"
+    rows = (runs / "report" / "table_i.csv").read_text().splitlines()
+    assert rows[0].startswith("Task,Architecture,Split,No Pretrained,Dataset,Parameters,Frozen,Finetuning")
+    assert len(rows) == 3
+
+
+def fake_checkpoint(cell: C.Cell, step: int) -> Path:
+    path = cell.train_dir / "checkpoints" / f"{step:06d}"
+    for name in ("config.json", "model.safetensors", "train_config.json"):
+        (path / "pretrained_model").mkdir(parents=True, exist_ok=True)
+        (path / "pretrained_model" / name).write_text("{}")
+    (path / "training_state").mkdir(exist_ok=True)
+    (path / "training_state" / "training_step.json").write_text(json.dumps({"step": step}))
+    last = path.parent / "last"
+    if last.is_symlink():
+        last.unlink()
+    last.symlink_to(path.name)
+    return path
+
+
+def test_checkpoints_newer_than_last_are_partial(tmp_path):
+    cell = C.Cell(tmp_path, "lift", "resnet18", "scratch")
+    fake_checkpoint(cell, 2)
+    fake_checkpoint(cell, 4)
+    (cell.train_dir / "checkpoints" / "last").unlink()
+    (cell.train_dir / "checkpoints" / "last").symlink_to("000002")  # 4 was being written when killed
+    assert sorted(cell.checkpoints()) == [2]
+    assert [p.name for p in cell.partial_checkpoints()] == ["000004"]
+
+
+def test_finished_evals_are_not_redone(tmp_path, lift_dataset):
+    """An interrupted evaluation is redone from scratch; one with eval_info.json is kept."""
+    plan = plan_for(tmp_path, lift_dataset, "--encoders", "resnet18", "--regimes", "scratch", "--steps", "4",
+                    "--save-every", "2", "--eval-episodes", "2")  # fmt: skip
+    calls = tmp_path / "calls.txt"
+    fake_eval = tmp_path / "fake-lerobot-eval"
+    fake_eval.write_text(
+        f"#!{sys.executable}\nimport json, pathlib, sys\n"
+        f"open({str(calls)!r}, 'a').write(' '.join(sys.argv[1:]) + '\\n')\n"
+        "out = pathlib.Path(next(a.split('=', 1)[1] for a in sys.argv if a.startswith('--output_dir=')))\n"
+        "out.mkdir(parents=True, exist_ok=True)\n"
+        "info = {'overall': {'n_episodes': 2, 'pc_success': 50.0, 'avg_max_reward': 0.5}}\n"
+        "(out / 'eval_info.json').write_text(json.dumps(info))\n"
+    )
+    fake_eval.chmod(0o755)
+    plan.scripts["lerobot-eval"] = str(fake_eval)
+    cell = plan.cells[0]
+    for step in (2, 4):
+        fake_checkpoint(cell, step)
+    done = cell.eval_dir("test", 2)
+    done.mkdir(parents=True)
+    (done / "eval_info.json").write_text("{}")
+    interrupted = cell.eval_dir("train", 2)
+    (interrupted / "videos").mkdir(parents=True)
+    status, message = grid_cli.eval_cell(plan, cell, grid_cli._Progress(1, enabled=False), dict(os.environ))
+    assert (status, message) == ("", "")
+    runs = calls.read_text().splitlines()
+    assert len(runs) == 3 and not any("test_step_000002" in r for r in runs)  # (test, 2) was finished
+    assert (done / "eval_info.json").read_text() == "{}"
+    assert not (interrupted / "videos").exists() and (interrupted / "eval_info.json").is_file()
+    assert sorted(cell.evals()) == [("test", 2), ("test", 4), ("train", 2), ("train", 4)]
+    grid_cli.eval_cell(plan, cell, grid_cli._Progress(1, enabled=False), dict(os.environ))
+    assert len(calls.read_text().splitlines()) == 3  # all finished: nothing is run again
