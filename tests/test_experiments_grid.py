@@ -87,6 +87,29 @@ def test_commands_follow_the_protocol(tmp_path, lift_dataset):
     assert f"--policy.path={ckpt}/pretrained_model" in train_rows and "--env.task=lift" in train_rows
 
 
+def test_pusht_commands(tmp_path):
+    # inspect_dataset reads only meta/info.json and meta/init_states.npz: a minimal Push-T-shaped root
+    root = tmp_path / "pusht"  # --datasets-dir DIR looks for DIR/<task>
+    (root / "meta").mkdir(parents=True)
+    features = {"observation.image": {"shape": [96, 96, 3]}, "observation.state": {"shape": [2]},
+                "action": {"shape": [2]}}  # fmt: skip
+    (root / "meta" / "info.json").write_text(json.dumps({"features": features, "total_episodes": 3,
+                                                         "total_frames": 60}))  # fmt: skip
+    save_init_states(root, {i: np.zeros(5) for i in range(3)})
+    plan = grid_cli.make_plan(grid_args(tmp_path / "runs", "--tasks", "pusht", "--datasets-dir", str(tmp_path),
+                                        "--encoders", "dinov3_vits16", "--regimes", "finetune", "--steps", "5"))  # fmt: skip
+    plan.scripts = {"lerobot-train": "lerobot-train", "lerobot-eval": "lerobot-eval"}
+    cell = plan.cells[0]
+    assert plan.datasets["pusht"].root == root.resolve() and plan.episodes[("pusht", "train")] == 3
+    train = grid_cli.train_command(plan, cell, None)
+    assert train[1].endswith("configs/pusht_dinov3_vits16_finetune.json")
+    assert "--policy.pretrained_encoder=facebook/dinov3-vits16-pretrain-lvd1689m" in train
+    assert not any(a.startswith("--env.") for a in train)
+    ev = grid_cli.eval_command(plan, cell, cell.train_dir / "checkpoints" / "000005", "train", cell.eval_dir("train", 5))
+    assert "--env.type=pusht_dp" in ev and f"--env.init_states_path={root.resolve()}" in ev
+    assert not any(a.startswith(("--env.task", "--env.action_space")) for a in ev)
+
+
 @pytest.mark.parametrize(
     "extra, message",
     [
@@ -130,6 +153,17 @@ def test_unloadable_weights_are_reported_not_skipped(tmp_path, lift_dataset, cap
     assert not cell.train_dir.exists()  # nothing was trained with random weights instead
     manifest = json.loads((runs / "grid.json").read_text())
     assert manifest["cells"] == [["lift", "resnet18", "frozen"]]
+
+
+def test_dry_run_prints_the_plan_and_runs_nothing(tmp_path, lift_dataset, capsys):
+    runs = tmp_path / "runs"
+    assert main(["grid", "--tasks", "lift", "--encoders", "resnet18", "--dataset", f"lift={lift_dataset}",
+                 "--steps", "10", "--out", str(runs), "--dry-run"]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert "-> 10 steps, checkpoints every 2, evaluated at [2, 4, 6, 8, 10]" in out
+    assert "lift/resnet18/finetune: not_run" in out and "lerobot-train --config_path=" in out
+    assert "lerobot-eval" in out and "--seed=100000" in out
+    assert not runs.exists()
 
 
 def test_logs_never_contain_the_token(tmp_path):

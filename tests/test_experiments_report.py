@@ -37,7 +37,7 @@ def runs(tmp_path) -> Path:
     lift.mark_done(steps=200, episodes={"test": 10, "train": 6})
     pusht = C.Cell(runs, "pusht", "dinov3_vits16", "finetune")
     eval_info(pusht.eval_dir("test", 50), 1, 5, 0.62)
-    pusht.mark_done(steps=50, episodes={"test": 5})
+    pusht.mark_done(steps=50, episodes={"test": 5}, pretrained="/labs/dinov3-copy")
     C.Cell(runs, "lift", "dinov3_vits16", "frozen").set_status(C.WEIGHTS_UNAVAILABLE, "gated repo; log in")
     C.Cell(runs, "lift", "resnet18", "finetune").set_status(C.FAILED, "lerobot-train exited with 1")
     C.write_json_atomic(runs / C.GRID_MANIFEST, {"cells": [["lift", "resnet18", "frozen"]], "runs": []})
@@ -67,6 +67,7 @@ def test_report_table_in_table_i_layout(runs, capsys):
     vit_row = next(line for line in md.splitlines() if line.startswith("| Lift | ViT-Small/16 | Test |"))
     assert "weights unavailable · paper 1.00" in vit_row and "LVD-1689M | 21M" in vit_row
     assert "gated repo; log in" in md and "lerobot-train exited with 1" in md
+    assert "ViT-Small/16 frozen/finetune cells used weights from `/labs/dinov3-copy`" in md
     # Push-T: success rate and the coverage score, beside the paper's 0.84
     pusht = next(line for line in md.splitlines() if line.startswith("| PushT | ViT-Small/16 | Test |"))
     assert "0.20 [0.04, 0.62] (1/5); coverage 0.62 · paper 0.84" in pusht
@@ -130,7 +131,7 @@ def test_partial_cell_is_labelled(tmp_path):
     cell.set_status(C.RUNNING, "evaluating train rows at step 10")
     main(["report", str(runs), "--no-plots"])
     md = (runs / "report" / "report.md").read_text()
-    assert "0.50 [0.09, 0.91] (1/2) (in progress) · paper 1.00" in md
+    assert "0.50 [0.09, 0.91] (1/2) (in progress or interrupted) · paper 1.00" in md
 
 
 def test_report_errors(tmp_path):

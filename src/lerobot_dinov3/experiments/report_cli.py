@@ -34,7 +34,7 @@ from lerobot_dinov3.experiments.stats import format_rate
 
 TABLE_COLUMNS = ["Task", "Architecture", "Split", "No Pretrained", "Dataset", "Parameters", "Frozen", "Finetuning"]
 STATE_TEXT = {C.NOT_RUN: "not run", C.FAILED: "failed", C.WEIGHTS_UNAVAILABLE: "weights unavailable",
-              C.RUNNING: "in progress", C.DONE: "no result"}  # fmt: skip
+              C.RUNNING: "in progress or interrupted", C.DONE: "no result"}  # fmt: skip
 
 
 def add_arguments(parser) -> None:
@@ -156,6 +156,14 @@ def _budget_lines(runs_dir: Path, results: dict) -> list[str]:
     for task in study.TASKS:
         for text in sorted(by_task.get(task, ())):
             lines.append(f"- {TASK_LABELS[task]}: {text}")
+    # The Dataset/Parameters columns describe the study's default weights; say so when cells used others.
+    from lerobot_dinov3.experiments.study import PRETRAINED_SOURCES
+
+    sources = sorted({(r.cell.encoder, r.status.get("pretrained")) for r in done if r.status.get("pretrained")})
+    for encoder, source in sources:
+        if source != PRETRAINED_SOURCES.get(encoder):
+            lines.append(f"- {ARCHITECTURES[encoder][0]} frozen/finetune cells used weights from `{source}` "
+                         f"(not the study's `{PRETRAINED_SOURCES.get(encoder)}`)")  # fmt: skip
     runs = C.read_manifest(runs_dir).get("runs", [])
     if runs:
         last = runs[-1]
