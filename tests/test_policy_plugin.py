@@ -48,8 +48,9 @@ def test_defaults_are_the_study_configuration():
     assert make_config(vision_encoder="resnet18").pretrained_encoder == "torchvision:IMAGENET1K_V1"
     assert (cfg.use_ema, cfg.ema_power, cfg.ema_inv_gamma, cfg.ema_max_decay) == (True, 0.75, 1.0, 0.9999)
     opt = cfg.get_optimizer_preset()
-    assert type(opt).__name__ == "AdamWConfig"
+    assert type(opt).__name__ == "FusedAdamWConfig" and opt.type == "adamw_fused" and opt.fused
     assert (opt.lr, tuple(opt.betas), opt.weight_decay) == (1e-4, (0.95, 0.999), 1e-6)
+    assert type(make_config(optimizer_fused=False).get_optimizer_preset()).__name__ == "AdamWConfig"
     sched = cfg.get_scheduler_preset()
     assert (sched.name, sched.num_warmup_steps) == ("cosine", 500)
 

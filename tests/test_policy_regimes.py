@@ -148,3 +148,42 @@ def test_random_crop_is_per_sample_in_train_and_centred_in_eval():
     assert corners.unique().numel() > 10  # independent offsets per image
     crop.eval()
     assert torch.equal(crop(images), images[..., 4:80, 4:80])
+
+
+def test_frame_keys_follow_lerobot_padding():
+    from lerobot_dinov3.policy.feature_cache import FrozenFeatureCache
+
+    index = torch.tensor([10, 20, 30])
+    is_pad = torch.tensor([[False, False], [True, False], [False, False]])
+    assert FrozenFeatureCache.frame_keys(index, is_pad).tolist() == [[9, 10], [20, 20], [29, 30]]
+    three = torch.tensor([[True, True, False], [True, False, False], [False, False, False]])
+    assert FrozenFeatureCache.frame_keys(index, three).tolist() == [[10, 10, 10], [19, 19, 20], [28, 29, 30]]
+
+
+@pytest.mark.parametrize("encoder", ENCODERS)
+def test_frozen_cache_matches_the_live_encoder_and_computes_each_frame_once(encoder, pretrained_dirs):
+    from policy_helpers import training_batch
+
+    policy = _policy(encoder, "frozen", pretrained_dirs, crop_is_random=False, frozen_cache_crops=1)
+    model = policy.diffusion
+    batch = training_batch(batch_size=4)
+    batch["index"] = torch.tensor([5, 6, 7, 40])
+    batch["observation.state_is_pad"] = torch.tensor([[False, False]] * 3 + [[True, False]])
+    for key in ("observation.images.agentview", "observation.images.robot0_eye_in_hand"):
+        batch[key][1, 0] = batch[key][0, 1]  # frame 5 appears twice: current frame of 0, previous of 1
+        batch[key][2, 0] = batch[key][1, 1]
+        batch[key][3, 0] = batch[key][3, 1]  # padded: a copy of the episode's first frame
+    batch["observation.images"] = torch.stack([batch[k] for k in ("observation.images.agentview",
+                                                                  "observation.images.robot0_eye_in_hand")], dim=-4)
+    calls = []
+    for encoder_module in model.camera_encoders():
+        backbone = encoder_module.features.backbone_features
+        encoder_module.features.backbone_features = lambda x, f=backbone: calls.append(x.shape[0]) or f(x)
+    model.train()
+    cached = model._prepare_global_conditioning(batch)
+    assert calls == [5, 5]  # frames 4, 5, 6, 7, 40 once per camera
+    again = model._prepare_global_conditioning(batch)
+    assert calls == [5, 5] and torch.equal(cached, again)
+    model.eval()  # evaluation runs the encoder live
+    live = model._prepare_global_conditioning(batch)
+    assert torch.allclose(cached, live, atol=2e-3, rtol=2e-3)

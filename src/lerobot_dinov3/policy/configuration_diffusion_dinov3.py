@@ -14,7 +14,7 @@ import logging
 from dataclasses import dataclass
 
 from lerobot.configs import PreTrainedConfig
-from lerobot.optim import AdamWConfig
+from lerobot.optim import AdamWConfig, OptimizerConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
 from lerobot_dinov3.policy.dinov3_architectures import DINOV3_ARCHITECTURES
@@ -41,6 +41,15 @@ def default_pretrained_encoder(vision_encoder: str) -> str:
     return TORCHVISION_IMAGENET
 
 
+@OptimizerConfig.register_subclass("adamw_fused")
+@dataclass
+class FusedAdamWConfig(AdamWConfig):
+    """AdamW through PyTorch's fused kernel: one pass over all parameters instead of a Python loop per tensor
+    (measured ~5x faster optimizer step on CPU). Same update rule and hyper-parameters as `adamw`."""
+
+    fused: bool = True
+
+
 @PreTrainedConfig.register_subclass("diffusion_dinov3")
 @dataclass
 class DiffusionDinov3Config(DiffusionConfig):
@@ -63,8 +72,14 @@ class DiffusionDinov3Config(DiffusionConfig):
             grid), otherwise the crop is resized to this many pixels (a multiple of 16, e.g. 224).
         dinov3_pooling: `cls` (the normalised CLS token, as Diffusion Policy uses ViT features) or
             `spatial_softmax` (patch-token grid -> SpatialSoftmax -> Linear, mirroring the ResNet head).
+        frozen_feature_cache: with `frozen`, compute the backbone once per dataset frame and crop position and
+            reuse it on later steps (see policy/feature_cache.py: a bank of `frozen_cache_crops` crops per frame
+            replaces a fresh random crop every step). Evaluation always runs the encoder live.
+        frozen_cache_crops: crop positions cached per frame (centre + random ones; 1 = centre only).
         encoder_architecture: filled in automatically with the pretrained checkpoint's architecture (JSON), so a
             saved policy is rebuilt without contacting the Hub.
+        optimizer_fused: use PyTorch's fused AdamW kernel (`--optimizer.type=adamw_fused`); false gives
+            LeRobot's plain `adamw`.
         use_ema: keep an exponential moving average of the weights (Diffusion Policy's schedule); the EMA weights
             are the ones used for inference in eval mode, evaluated by lerobot-eval and saved with the policy.
     """
@@ -92,6 +107,10 @@ class DiffusionDinov3Config(DiffusionConfig):
     encoder_input_size: int | None = None
     dinov3_pooling: str = "cls"
     encoder_architecture: str | None = None
+    frozen_feature_cache: bool = True
+    frozen_cache_crops: int = 4
+
+    optimizer_fused: bool = True
 
     use_ema: bool = True
     ema_power: float = 0.75
@@ -139,6 +158,8 @@ class DiffusionDinov3Config(DiffusionConfig):
                 f"encoder_input_size must be a positive multiple of the 16 px patch size (e.g. 224), "
                 f"got {self.encoder_input_size}; use null to feed the crop at its native size."
             )
+        if self.frozen_cache_crops < 1:
+            raise _invalid(f"frozen_cache_crops must be >= 1, got {self.frozen_cache_crops}.")
         if not 0.0 <= self.ema_min_decay <= self.ema_max_decay <= 1.0:
             raise _invalid("EMA decays must satisfy 0 <= ema_min_decay <= ema_max_decay <= 1.")
 
@@ -152,7 +173,7 @@ class DiffusionDinov3Config(DiffusionConfig):
 
     def get_optimizer_preset(self) -> AdamWConfig:
         # Diffusion Policy trains with AdamW (LeRobot's diffusion preset is plain Adam).
-        return AdamWConfig(
+        return (FusedAdamWConfig if self.optimizer_fused else AdamWConfig)(
             lr=self.optimizer_lr,
             betas=self.optimizer_betas,
             eps=self.optimizer_eps,

@@ -15,10 +15,12 @@ import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.diffusion import modeling_diffusion as md
 from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 from torch import Tensor, nn
 
 from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
 from lerobot_dinov3.policy.ema import EmaCopy
+from lerobot_dinov3.policy.feature_cache import FrozenFeatureCache
 from lerobot_dinov3.policy.vision_encoders import make_camera_encoders
 
 
@@ -54,6 +56,28 @@ class DiffusionDinov3Model(md.DiffusionModel):
             prediction_type=config.prediction_type,
         )
         self.num_inference_steps = config.num_inference_steps or self.noise_scheduler.config.num_train_timesteps
+
+    def _prepare_global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
+        """LeRobot's conditioning, except that a frozen backbone's features come from the frame cache when
+        training on dataset batches (which carry the frame `index` and the observation padding flags)."""
+        encoders = self.camera_encoders()
+        cached = (
+            self.training
+            and encoders
+            and encoders[0].feature_cache is not None
+            and isinstance(self.rgb_encoder, nn.ModuleList)
+            and "index" in batch
+            and f"{OBS_STATE}_is_pad" in batch
+        )
+        if not cached:
+            return super()._prepare_global_conditioning(batch)
+        keys = FrozenFeatureCache.frame_keys(batch["index"], batch[f"{OBS_STATE}_is_pad"])
+        images = batch[OBS_IMAGES]  # (B, S, cameras, C, H, W)
+        features = [encoder.cached_forward(keys, images[:, :, n]) for n, encoder in enumerate(encoders)]
+        conditioning = [batch[OBS_STATE], *features]
+        if self.config.env_state_feature:
+            conditioning.append(batch[OBS_ENV_STATE])
+        return torch.cat(conditioning, dim=-1).flatten(start_dim=1)
 
     def camera_encoders(self) -> list[nn.Module]:
         if not self.config.image_features:

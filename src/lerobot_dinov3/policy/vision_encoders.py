@@ -18,6 +18,7 @@ from torch import Tensor, nn
 
 from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
 from lerobot_dinov3.policy.dinov3_architectures import DINOV3_ARCHITECTURES
+from lerobot_dinov3.policy.feature_cache import FrozenFeatureCache
 from lerobot_dinov3.policy.pretrained_encoders import (
     architecture_to_json,
     dinov3_config,
@@ -132,6 +133,12 @@ class CameraEncoder(nn.Module):
         self.features = features
         self.feature_dim = features.feature_dim
         self.frozen = config.encoder_regime == "frozen"
+        # A plain attribute, not a submodule: cached features are training-time state, never saved.
+        self.feature_cache = (
+            FrozenFeatureCache(_crop_hw(config), config.frozen_cache_crops, config.crop_is_random)
+            if self.frozen and config.frozen_feature_cache and crop is not None
+            else None
+        )
         if self.frozen:
             features.pretrained_module.requires_grad_(False)
         elif config.encoder_regime == "finetune" and config.finetune_last_n_blocks:
@@ -151,6 +158,12 @@ class CameraEncoder(nn.Module):
 
     def pretrained_parameters(self) -> list[nn.Parameter]:
         return list(self.features.pretrained_module.parameters())
+
+    def cached_forward(self, frame_keys: Tensor, images: Tensor) -> Tensor:
+        """Training with a frozen backbone: (B, S) dataset frame keys and their (B, S, C, H, W) images ->
+        (B, S, feature_dim), the backbone output read from the cache and only the head computed."""
+        backbone = self.feature_cache.lookup(frame_keys, images, self.features.backbone_features)
+        return self.features.head_features(backbone.flatten(0, 1)).reshape(*frame_keys.shape, -1)
 
     def forward(self, x: Tensor) -> Tensor:
         if self.crop is not None:
