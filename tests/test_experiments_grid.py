@@ -77,6 +77,8 @@ def test_commands_follow_the_protocol(tmp_path, lift_dataset):
     ckpt = cell.train_dir / "checkpoints" / "000002"
     resume = grid_cli.train_command(plan, cell, ckpt)
     assert resume[1:3] == ["--resume=true", f"--config_path={ckpt}/pretrained_model/train_config.json"]
+    assert "--steps=6" in resume and f"--dataset.root={lift_dataset}" in resume
+    assert not any(a.startswith("--policy.") for a in resume)  # the checkpoint's own policy config
     test = grid_cli.eval_command(plan, cell, ckpt, "test", cell.eval_dir("test", 2))
     assert "--seed=100000" in test and "--eval.n_episodes=3" in test
     assert not any(a.startswith("--env.init_states_path") for a in test)

@@ -61,8 +61,10 @@ def add_arguments(parser) -> None:
     parser.add_argument("--pretrained", action="append", default=[], metavar="ENCODER=SOURCE",
                         help="pretrained weights for frozen/finetune cells: a Hub id or local directory "
                         "(default: torchvision ImageNet-1k for resnet18, the gated facebook/dinov3 repo)")  # fmt: skip
-    parser.add_argument("--train-arg", action="append", default=[], metavar="FLAG", help="extra lerobot-train flag")
-    parser.add_argument("--eval-arg", action="append", default=[], metavar="FLAG", help="extra lerobot-eval flag")
+    parser.add_argument("--train-arg", action="append", default=[], metavar="FLAG",
+                        help="extra lerobot-train flag, written with '=': --train-arg=--num_workers=8 (repeatable)")
+    parser.add_argument("--eval-arg", action="append", default=[], metavar="FLAG",
+                        help="extra lerobot-eval flag: --eval-arg=--policy.num_inference_steps=10 (repeatable)")
     parser.add_argument("--config-dir", type=Path, help="use these <task>_<encoder>_<regime>.json files instead")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--dry-run", action="store_true", help="print the plan and the first commands; run nothing")
@@ -237,10 +239,11 @@ def train_command(plan: Plan, cell: C.Cell, resume_from: Path | None) -> list[st
     ds = plan.datasets[cell.task]
     cmd = [plan.scripts["lerobot-train"]]
     if resume_from is not None:
-        # Everything else (policy, steps, batch, extra flags) comes back from the checkpoint's own config;
-        # paths are passed again in case RUNS_DIR or the dataset moved since.
+        # Everything else (policy, batch, extra flags) comes back from the checkpoint's own config; paths
+        # are passed again in case RUNS_DIR or the dataset moved since, and the budget in case it grew.
         return cmd + ["--resume=true", f"--config_path={resume_from / 'pretrained_model' / 'train_config.json'}",
-                      f"--output_dir={cell.train_dir}", f"--dataset.root={ds.root}"]  # fmt: skip
+                      f"--output_dir={cell.train_dir}", f"--dataset.root={ds.root}",
+                      f"--steps={plan.steps[cell.task]}", f"--save_freq={plan.save_every[cell.task]}"]  # fmt: skip
     cmd += [
         f"--config_path={plan.config_dir / study.config_name(cell.task, cell.encoder, cell.regime)}",
         f"--dataset.root={ds.root}",
@@ -392,6 +395,10 @@ def run_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> str:
     from lerobot_dinov3.experiments.weights import pretrained_weights_problem
 
     if cell.is_done():
+        done_steps = cell.status().get("steps")
+        if done_steps is not None and done_steps != plan.steps[cell.task]:
+            progress.write(f"{cell.name}: finished earlier with {done_steps} steps (asked: {plan.steps[cell.task]}); "
+                           f"delete {cell.dir} to run it again")  # fmt: skip
         return "skipped"
     cell.dir.mkdir(parents=True, exist_ok=True)
     source = plan.pretrained[cell.encoder] if cell.regime != "scratch" else None
