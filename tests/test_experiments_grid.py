@@ -376,3 +376,15 @@ def test_finished_evals_are_not_redone(tmp_path, lift_dataset):
     assert sorted(cell.evals()) == [("test", 2), ("test", 4), ("train", 2), ("train", 4)]
     grid_cli.eval_cell(plan, cell, grid_cli._Progress(1, enabled=False), dict(os.environ))
     assert len(calls.read_text().splitlines()) == 3  # all finished: nothing is run again
+
+
+def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path):
+    cell = C.Cell(tmp_path, "lift", "resnet18", "scratch")
+    for step in (2, 4):
+        path = fake_checkpoint(cell, step)
+        (path / "training_state" / "optimizer_state.safetensors").write_text("x")
+    grid_cli.prune_training_state(cell)
+    first, last = cell.train_dir / "checkpoints" / "000002", cell.train_dir / "checkpoints" / "000004"
+    assert sorted(p.name for p in (first / "training_state").iterdir()) == ["training_step.json"]
+    assert (last / "training_state" / "optimizer_state.safetensors").is_file()
+    assert (first / "pretrained_model" / "model.safetensors").is_file() and sorted(cell.checkpoints()) == [2, 4]

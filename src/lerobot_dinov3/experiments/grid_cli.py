@@ -65,6 +65,9 @@ def add_arguments(parser) -> None:
                         help="extra lerobot-train flag, written with '=': --train-arg=--num_workers=8 (repeatable)")
     parser.add_argument("--eval-arg", action="append", default=[], metavar="FLAG",
                         help="extra lerobot-eval flag: --eval-arg=--policy.num_inference_steps=10 (repeatable)")
+    parser.add_argument("--prune-training-state", action="store_true",
+                        help="when a cell is done, delete the optimizer/scheduler/RNG state of all but its final "
+                        "checkpoint (about 2/3 of each checkpoint; only the latest is ever resumed from)")  # fmt: skip
     parser.add_argument("--config-dir", type=Path, help="use these <task>_<encoder>_<regime>.json files instead")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--dry-run", action="store_true", help="print the plan and the first commands; run nothing")
@@ -391,6 +394,18 @@ def eval_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> tuple
     return "", ""
 
 
+def prune_training_state(cell: C.Cell) -> None:
+    """Keep each non-final checkpoint's policy (evaluated, pushable) and its training_step.json; drop the
+    rest of training_state/, which only a resume reads, and a resume only ever starts from the latest."""
+    checkpoints = cell.checkpoints()
+    for step, path in checkpoints.items():
+        if step == max(checkpoints):
+            continue
+        for file in (path / "training_state").iterdir():
+            if file.name != "training_step.json":
+                file.unlink()
+
+
 def run_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> str:
     from lerobot_dinov3.experiments.weights import pretrained_weights_problem
 
@@ -414,6 +429,8 @@ def run_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> str:
     if status:
         cell.set_status(status, message, **({"source": source} if source else {}))
         return status
+    if plan.args.prune_training_state:
+        prune_training_state(cell)
     ds = plan.datasets[cell.task]
     cell.mark_done(
         steps=plan.steps[cell.task], eval_steps=plan.eval_steps[cell.task], splits=plan.splits,
