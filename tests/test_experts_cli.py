@@ -62,7 +62,14 @@ def test_existing_output_needs_overwrite(tmp_path, capsys):
     assert out.is_dir()
 
 
-def test_missing_output_directory_is_a_user_error(tmp_path, capsys):
-    out = tmp_path / "nope" / "demos.hdf5"
-    assert main(["generate", "robomimic", "--task", "lift", "--num-demos", "1", "--out", str(out)]) == 2
-    assert "does not exist" in capsys.readouterr().err
+def test_interrupted_generation_leaves_no_new_directories(tmp_path, monkeypatch):
+    from lerobot_dinov3.experts import parallel
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+        yield
+
+    monkeypatch.setattr(parallel, "attempts", interrupted)
+    out = tmp_path / "new" / "parent" / "demos.zarr"
+    assert main(["generate", "pusht", "--num-demos", "1", "--out", str(out), "--no-progress"]) == 130
+    assert list(tmp_path.iterdir()) == []

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_dinov3.datasets.atomic_dir import atomic_output_dir
+from lerobot_dinov3.atomic_output import atomic_output
 from lerobot_dinov3.datasets.episodes import Source
 
 
@@ -60,7 +60,7 @@ def write_dataset(
 
     info = source.info
     started = time.perf_counter()
-    with atomic_output_dir(Path(root), overwrite) as build:
+    with atomic_output(Path(root), overwrite) as build:
         dataset = LeRobotDataset.create(
             repo_id=repo_id,
             fps=info.fps,

@@ -46,7 +46,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from lerobot_dinov3.experts.atomic import atomic_output
+    from lerobot_dinov3.atomic_output import atomic_output
     from lerobot_dinov3.experts.parallel import attempts
 
     if args.num_demos < 1:
@@ -71,6 +71,7 @@ def run(args: argparse.Namespace) -> int:
 
     start = time.monotonic()
     attempted = kept = frames = 0
+    first_demo_at = None
     failures: dict[str, int] = {}
     with atomic_output(args.out.rstrip("/"), overwrite=args.overwrite) as temp:
         writer = make_writer(temp)
@@ -82,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
                     writer.add(rollout, env_seed, attempt)
                     kept += 1
                     frames += len(rollout.actions)
+                    if first_demo_at is None:
+                        first_demo_at = time.monotonic() - start
                     bar.update(1)
                 else:
                     reason = (rollout.failure or "failed").split(":")[0]
@@ -97,8 +100,11 @@ def run(args: argparse.Namespace) -> int:
             writer.close()
     elapsed = time.monotonic() - start
     detail = ", ".join(f"{n} {reason}" for reason, n in sorted(failures.items())) or "none"
+    # Start-up (imports, building the sims in every worker) is paid once; the steady rate is what scales.
+    steady = 60 * (kept - 1) / max(elapsed - first_demo_at, 1e-9) if kept > 1 else float("nan")
     print(
         f"{args.out}: kept {kept} of {attempted} attempted {label} demos ({frames} frames; failures: {detail}) "
-        f"in {elapsed:.1f} s with {args.workers} worker(s), {60 * kept / max(elapsed, 1e-9):.1f} demos/min"
+        f"in {elapsed:.1f} s with {args.workers} worker(s); first demo after {first_demo_at:.1f} s, "
+        f"then {steady:.1f} demos/min"
     )
     return 0

@@ -1,9 +1,10 @@
-"""Build a directory under a temporary name beside its target and move it into place only on success.
+"""Write an output (file or directory) under a temporary name beside its target; rename only on success.
 
-A conversion of a 2.5 GB file takes minutes; if it fails on demo 150 or the user presses Ctrl-C, a
-half-written dataset under the target name would later load as if it were complete. Building beside the
-target (same filesystem, so the final rename is atomic) means the target name only ever holds a
-finished dataset, and every failure path - exceptions, KeyboardInterrupt, SIGTERM - removes the rest.
+Converting a 2.5 GB hdf5 or generating 200 demos takes minutes. If the run fails half-way or is
+interrupted (Ctrl-C, or SIGTERM from a scheduler), a half-written dataset or demo file under the target
+name would later load as if it were complete. Building beside the target (same filesystem, so the final
+rename is atomic) means the target name only ever holds a finished output, and every failure path -
+exceptions, KeyboardInterrupt, SIGTERM - removes the rest, including parent directories it created.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ def _first_missing_ancestor(path: Path) -> Path | None:
 @contextlib.contextmanager
 def _sigterm_as_interrupt() -> Iterator[None]:
     # `kill` (e.g. a job scheduler timing out) would otherwise end the process without unwinding, leaving
-    # the temporary directory behind; turning it into KeyboardInterrupt runs the same cleanup as Ctrl-C.
+    # the temporary output behind; turning it into KeyboardInterrupt runs the same cleanup as Ctrl-C.
     def handler(signum, frame):
         raise KeyboardInterrupt
 
@@ -47,24 +48,23 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def atomic_output_dir(target: Path, overwrite: bool) -> Iterator[Path]:
-    """Yield a not-yet-existing path to build into; on success it becomes `target`.
-
-    With `overwrite`, an existing target is replaced only after the new one is complete.
-    """
+def atomic_output(target: str | Path, overwrite: bool = False) -> Iterator[Path]:
+    """Yield a not-yet-existing path with the target's name (zarr / h5py look at the suffix) to build into;
+    on success it becomes `target`. With `overwrite`, an existing target is replaced only once the new
+    output is complete. Missing parent directories are created, and removed again on failure."""
     target = Path(target).absolute()
     if target.exists() and not overwrite:
-        raise UserError(f"{target}: output directory already exists (pass --overwrite to replace it)")
+        raise UserError(f"{target}: already exists (pass --overwrite to replace it)")
     created_parent = _first_missing_ancestor(target.parent)
     target.parent.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=f".{target.name}.partial-", dir=target.parent))
     try:
         with _sigterm_as_interrupt():
-            yield work / "dataset"
+            yield work / target.name
             if target.exists():
                 # Move the old one aside first so the target name is never empty for long, then drop it.
-                target.rename(work / "replaced")
-            (work / "dataset").rename(target)
+                target.rename(work / ".replaced")
+            (work / target.name).rename(target)
     except BaseException:
         if created_parent is not None:
             shutil.rmtree(created_parent, ignore_errors=True)

@@ -1,0 +1,82 @@
+"""Action-chunk latency at batch 1: our DDIM-10 inference vs LeRobot's built-in diffusion at its DDPM-100.
+
+One chunk = encode both cameras for 2 observation steps + the full denoising loop + extracting the 8
+executed actions, i.e. what `select_action` costs once every `n_action_steps` env steps. Same U-Net
+settings for both policies (the study's down_dims 128/256/512), robomimic shapes, random weights.
+
+    .venv/bin/python benchmarks/inference.py [--repeats 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+
+from train_step import SHARED, features, machine
+
+
+def observation() -> dict[str, torch.Tensor]:
+    g = torch.Generator().manual_seed(0)
+    obs = {key: torch.randn(1, 2, 3, 84, 84, generator=g) for key in features()[0] if "images" in key}
+    obs["observation.state"] = torch.randn(1, 2, 9, generator=g)
+    return obs
+
+
+def builtin(**overrides):
+    from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
+    from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
+
+    inputs, outputs = features()
+    return DiffusionPolicy(DiffusionConfig(input_features=inputs, output_features=outputs, **{**SHARED, **overrides}))
+
+
+def ours(encoder: str, **overrides):
+    from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    inputs, outputs = features()
+    settings = {**SHARED, "vision_encoder": encoder, "encoder_regime": "scratch", **overrides}
+    return DiffusionDinov3Policy(DiffusionDinov3Config(input_features=inputs, output_features=outputs, **settings))
+
+
+def chunk_latency(policy, repeats: int) -> list[float]:
+    policy.eval()
+    obs = observation()
+    times = []
+    with torch.inference_mode():
+        for i in range(repeats + 2):
+            policy.reset()
+            start = time.perf_counter()
+            actions = policy.predict_action_chunk(obs)
+            elapsed = time.perf_counter() - start
+            assert actions.shape == (1, 8, 10) and torch.isfinite(actions).all()
+            if i >= 2:  # warm-up
+                times.append(elapsed)
+    return times
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=20)
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    print("machine:", machine())
+    cases = {
+        "builtin diffusion ResNet-18, DDPM-100 (its default)": builtin(),
+        "builtin diffusion ResNet-18, DDIM-10": builtin(noise_scheduler_type="DDIM", num_inference_steps=10),
+        "ours ResNet-18, DDPM-100": ours("resnet18"),
+        "ours ResNet-18, DDIM-10": ours("resnet18", noise_scheduler_type="DDIM", num_inference_steps=10),
+        "ours DINOv3 ViT-S/16, DDIM-10": ours("dinov3_vits16", noise_scheduler_type="DDIM", num_inference_steps=10),
+    }
+    results = {name: statistics.median(chunk_latency(policy, args.repeats)) for name, policy in cases.items()}
+    reference = results["builtin diffusion ResNet-18, DDPM-100 (its default)"]
+    print(f"\nmedian latency of one 8-action chunk at batch 1 ({args.repeats} repeats)")
+    for name, seconds in results.items():
+        print(f"  {name:<54s} {seconds * 1000:8.1f} ms   {reference / seconds:5.1f}x faster than built-in DDPM-100")
+
+
+if __name__ == "__main__":
+    main()
