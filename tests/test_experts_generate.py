@@ -42,9 +42,11 @@ def generated(tmp_path_factory) -> dict[str, Path]:
     for task in ROBOMIMIC_TASKS:
         files[task] = out / f"{task}.hdf5"
         result = generate("robomimic", "--task", task, "--num-demos", "2", "--out", str(files[task]))
-        assert "kept 2 of" in result.stdout
+        # Attempts 0 and 1 of seed 0 both succeed: fixed seeds on which each expert must work.
+        assert "kept 2 of 2 attempted" in result.stdout, result.stdout
     files["pusht"] = out / "pusht.zarr"
-    generate("pusht", "--num-demos", "2", "--out", str(files["pusht"]))
+    result = generate("pusht", "--num-demos", "2", "--out", str(files["pusht"]))
+    assert "kept 2 of 2 attempted" in result.stdout, result.stdout
     return files
 
 

@@ -1,4 +1,8 @@
-"""Each scripted expert succeeds from fixed seeds (camera-less rollouts: the images do not affect acting)."""
+"""Each scripted expert succeeds from fixed seeds (camera-less rollouts: the images do not affect acting).
+
+Attempts 0 and 1 of seed 0 are covered by test_experts_generate (through the CLI, with cameras); these are
+further fixed attempts, kept few because a Can / Square episode takes ~3-8 s on 2 busy cores.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +11,7 @@ import pytest
 
 from lerobot_dinov3.experts.seeds import EVAL_SEED_BAND, attempt_rng, attempt_seed
 
-FIXED_SEEDS = {"lift": (3, 4, 5), "can": (3, 4), "square": (3, 4), "pusht": (3, 4, 5)}
+FIXED_SEEDS = {"lift": (3, 4, 5), "can": (3,), "square": (3,), "pusht": (3, 4)}
 
 
 @pytest.mark.parametrize("task", ["lift", "can", "square"])

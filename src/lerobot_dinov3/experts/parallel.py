@@ -7,14 +7,24 @@
   worker finished first: the same seed gives the same file.
 - At most a few attempts are in flight beyond what is still needed, so little work is thrown away when
   the last demo arrives.
+- Workers start light. `import lerobot_dinov3` registers the policy config with LeRobot and so pulls in
+  torch, transformers and lerobot (5-25 s per process on 2 busy cores), and a spawned child normally
+  re-imports the parent's main script (the `lerobot-dinov3` console script, which imports all of that).
+  A worker needs none of it: while the pool starts, the parent's main module is hidden, and the worker is
+  bootstrapped through builtins (`exec` / `eval`, which pickle by name) with a bare `lerobot_dinov3`
+  package object, so it imports only the simulator modules it actually runs.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
 import os
+import sys
+import types
 from collections import deque
 from collections.abc import Iterator
+from pathlib import Path
 
 from lerobot_dinov3.experts.seeds import attempt_rng, attempt_seed
 
@@ -44,6 +54,31 @@ def _run(seed: int, attempt: int):
     return attempt, env_seed, _WORKER.attempt(env_seed, attempt_rng(seed, attempt))
 
 
+_PACKAGE_DIR = str(Path(__file__).resolve().parents[1])
+_BOOTSTRAP = """
+import builtins, sys, types
+if "lerobot_dinov3" not in sys.modules:
+    package = types.ModuleType("lerobot_dinov3")
+    package.__path__ = [{package_dir!r}]
+    sys.modules["lerobot_dinov3"] = package
+from lerobot_dinov3.experts import parallel
+parallel._init({kind!r}, {task!r}, {seed!r}, {render!r})
+builtins._lerobot_dinov3_attempt = parallel._run
+"""
+
+
+@contextlib.contextmanager
+def _main_module_hidden():
+    """While workers start, present a main module without a file, so children do not re-import it."""
+    main = sys.modules.get("__main__")
+    sys.modules["__main__"] = types.ModuleType("__main__")
+    try:
+        yield
+    finally:
+        if main is not None:
+            sys.modules["__main__"] = main
+
+
 def attempts(kind: str, task: str | None, num_demos: int, seed: int, workers: int, max_attempts: int,
              render: bool = True) -> Iterator[tuple[int, int, object]]:
     """Yield (attempt, env_seed, rollout) in attempt order until `num_demos` successes or `max_attempts`."""
@@ -63,13 +98,15 @@ def attempts(kind: str, task: str | None, num_demos: int, seed: int, workers: in
         return
 
     ctx = mp.get_context("spawn")
-    pool = ctx.Pool(workers, initializer=_init, initargs=(kind, task, seed, render))
+    bootstrap = _BOOTSTRAP.format(package_dir=_PACKAGE_DIR, kind=kind, task=task, seed=int(seed), render=bool(render))
+    with _main_module_hidden():
+        pool = ctx.Pool(workers, initializer=exec, initargs=(bootstrap,))
     try:
         in_flight: deque = deque()
         submitted = kept = 0
         while kept < num_demos:
             while submitted < max_attempts and len(in_flight) < min(2 * workers, num_demos - kept + workers - 1):
-                in_flight.append(pool.apply_async(_run, (seed, submitted)))
+                in_flight.append(pool.apply_async(eval, (f"_lerobot_dinov3_attempt({int(seed)}, {submitted})",)))
                 submitted += 1
             if not in_flight:
                 return

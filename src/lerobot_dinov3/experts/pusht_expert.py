@@ -47,7 +47,6 @@ def _rot(theta):
 def _contact_candidates() -> tuple[np.ndarray, np.ndarray]:
     """Points along the outline (body frame) with their inward unit normals, corners left out."""
     points, normals = [], []
-    centroid = T_OUTLINE.mean(axis=0)
     for a, b in zip(T_OUTLINE, np.roll(T_OUTLINE, -1, axis=0)):
         edge = b - a
         length = np.linalg.norm(edge)
@@ -65,7 +64,6 @@ def _contact_candidates() -> tuple[np.ndarray, np.ndarray]:
                 continue
             points.append(a + s * edge)
             normals.append(normal)
-    del centroid
     return np.array(points), np.array(normals)
 
 
@@ -87,6 +85,14 @@ def pose_error(pose: np.ndarray) -> float:
     large, whatever mix of offset and turn is left, so the planner optimises what success measures.
     """
     return float(np.linalg.norm(_corners(pose) - GOAL_CORNERS, axis=1).mean())
+
+
+GOAL_POLYGON = sg.Polygon(GOAL_CORNERS)
+
+
+def coverage(pose: np.ndarray) -> float:
+    """gym-pusht's success measure: area(goal T intersected with block T) / area(T)."""
+    return float(GOAL_POLYGON.intersection(sg.Polygon(_corners(pose))).area / GOAL_POLYGON.area)
 
 
 class Sandbox:
@@ -197,8 +203,12 @@ class PushTExpert:
         push_speed = float(np.clip(0.4 * start_error, 2.0, self.push_speed))
         plan = self._search(env, self._shortlist(pose), push_speed)
         if plan is None:
-            # Stuck near the goal (the usual case): retry every contact with slower, finer pushes.
-            plan = self._search(env, range(len(CONTACTS)), max(0.5, push_speed / 3))
+            # Stuck near the goal (the usual case): no straight push lowers the corner error any more, but
+            # the success test is coverage. Retry every contact with slow pushes, also slanted +/-30 deg off
+            # the normal (within the friction cone, so the disc does not slide, but with another mix of
+            # turn and shift), and score them by coverage directly.
+            plan = self._search(env, range(len(CONTACTS)), max(0.5, push_speed / 3), slants=(0.0, -0.5, 0.5),
+                                by_coverage=True)
         if plan is None:
             # Nothing helps from here (rare): back off from the block and look again from there.
             agent = np.array(env.agent.position)
@@ -207,32 +217,39 @@ class PushTExpert:
             return _path(agent, np.clip(away, 20, 492), self.transit_speed)
         return plan
 
-    def _search(self, env: PushTEnv, candidates, push_speed: float) -> list[np.ndarray] | None:
+    def _search(self, env: PushTEnv, candidates, push_speed: float, slants=(0.0,), by_coverage: bool = False
+                ) -> list[np.ndarray] | None:
+        """Best simulated (contact, direction, push length), or None if none improves on the current pose."""
         pose = block_pose(env)
         agent = np.array(env.agent.position)
         start_error = pose_error(pose)
+        start = -coverage(pose) if by_coverage else start_error
         contacts, normals = self._world_contacts(pose)
         best = None
         for i in candidates:
             approach = self._approach(agent, pose, contacts[i], normals[i])
             if approach is None:
                 continue
-            self.sandbox.load(env)
-            for target in approach:
-                self.sandbox.step(target)
-            path = list(approach)
-            point = approach[-1]
-            for _ in range(int(min(100.0, 1.5 * start_error + 10.0) / push_speed) + 1):
-                point = point + normals[i] * push_speed
-                self.sandbox.step(point)
-                path.append(point)
-                error = pose_error(self.sandbox.block_pose())
-                cost = error + 0.15 * len(path)
-                if best is None or cost < best[0]:
-                    best = (cost, error, list(path) + [point - normals[i] * 8.0])
-                if error > start_error + 20:
-                    break
-        if best is None or best[1] >= start_error - 0.1:
+            for slant in slants:
+                direction = _rot(slant) @ normals[i]
+                self.sandbox.load(env)
+                for target in approach:
+                    self.sandbox.step(target)
+                path = list(approach)
+                point = approach[-1]
+                for _ in range(int(min(100.0, 1.5 * start_error + 10.0) / push_speed) + 1):
+                    point = point + direction * push_speed
+                    self.sandbox.step(point)
+                    path.append(point)
+                    reached = self.sandbox.block_pose()
+                    error = pose_error(reached)
+                    value = -coverage(reached) if by_coverage else error
+                    cost = value + (0.001 if by_coverage else 0.15) * len(path)
+                    if best is None or cost < best[0]:
+                        best = (cost, value, list(path) + [point - direction * 8.0])
+                    if error > start_error + 20:
+                        break
+        if best is None or best[1] >= start - (0.002 if by_coverage else 0.1):
             return None
         return best[2]
 
