@@ -35,7 +35,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=REPO / "outputs" / "demo")
     parser.add_argument("--demos", type=int, default=12)
-    parser.add_argument("--steps", type=int, default=400)
+    parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--episodes", type=int, default=4, help="test rollouts (train rollouts: half)")
     parser.add_argument("--fresh", action="store_true", help="delete outputs/demo first")
     args = parser.parse_args()
@@ -60,7 +60,8 @@ def main() -> None:
     runs = out / "runs"
     run("3-4/6 train + evaluate one grid cell (lerobot-train, lerobot-eval)", cli, "grid",
         "--tasks", "lift", "--encoders", "resnet18", "--regimes", "scratch", "--dataset", f"lift={dataset}",
-        "--out", str(runs), "--steps", str(args.steps), "--batch-size", "32", "--save-every", str(args.steps // 2),
+        "--out", str(runs), "--steps", str(args.steps), "--batch-size", "16", "--save-every", str(args.steps // 2),
+        "--eval-every", str(args.steps),
         "--eval-episodes", str(args.episodes), "--train-episodes", str(max(1, args.episodes // 2)),
         "--eval-batch-size", "1", "--device", "cpu",
         "--train-arg=--num_workers=0", "--train-arg=--policy.use_amp=true",
