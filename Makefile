@@ -14,6 +14,7 @@ export HF_HUB_DISABLE_XET ?= 1
 export TOKENIZERS_PARALLELISM ?= false
 
 PYTEST_ARGS ?=
+DEMO_ARGS ?=
 
 .PHONY: venv test demo bench clean
 
@@ -29,10 +30,12 @@ test: $(STAMP)
 	$(VENV)/bin/python -m pytest -q $(PYTEST_ARGS)
 
 demo: $(STAMP)
-	$(VENV)/bin/python examples/demo.py
+	$(VENV)/bin/python examples/demo.py $(DEMO_ARGS)
 
 bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/train_step.py
+	$(VENV)/bin/python benchmarks/inference.py
+	$(VENV)/bin/python benchmarks/sim_step.py
 
 clean:
 	rm -rf $(VENV) outputs

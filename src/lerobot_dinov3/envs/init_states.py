@@ -70,3 +70,18 @@ def pick_init_state(states: list[np.ndarray], seed: int) -> tuple[int, np.ndarra
     """
     position = int(seed) % len(states)
     return position, states[position]
+
+
+def requested_init_state(options: dict, states: list[np.ndarray] | None, seed: int | None):
+    """The stored initial state a `reset(seed, options)` asks for, as (position, state), or (None, None).
+
+    `options={"episode_index": i}` picks episode i's state; otherwise, when the env was given
+    init_states_path, the seed picks one (see `pick_init_state`); otherwise the env draws its own."""
+    if options.get("episode_index") is not None:
+        if states is None:
+            raise ValueError("reset(options={'episode_index': ...}) needs init_states_path")
+        position = int(options["episode_index"])
+        return position, states[position]
+    if states is not None and seed is not None:
+        return pick_init_state(states, seed)
+    return None, None

@@ -37,7 +37,7 @@ from lerobot_dinov3.envs.features import (
     PUSHT_SUCCESS_COVERAGE,
     PUSHT_TASK_DESCRIPTION,
 )
-from lerobot_dinov3.envs.init_states import load_init_states, pick_init_state
+from lerobot_dinov3.envs.init_states import load_init_states, requested_init_state
 
 logger = logging.getLogger(__name__)
 
@@ -99,13 +99,10 @@ class PushtDPEnv(gym.Env):
         options = options or {}
         info: dict[str, Any] = {}
         state = options.get("state", options.get("reset_to_state"))
-        if state is None and options.get("episode_index") is not None:
-            if self._init_states is None:
-                raise ValueError("reset(options={'episode_index': ...}) needs init_states_path")
-            info["init_state_position"] = int(options["episode_index"])
-            state = self._init_states[int(options["episode_index"])]
-        elif state is None and self._init_states is not None and seed is not None:
-            info["init_state_position"], state = pick_init_state(self._init_states, seed)
+        if state is None:
+            position, state = requested_init_state(options, self._init_states, seed)
+            if position is not None:
+                info["init_state_position"] = position
         if state is None:
             # Unseeded resets (gymnasium autoreset) continue this env's own RNG stream.
             state = dp_initial_state(int(seed) if seed is not None else int(self.np_random.integers(2**31)))

@@ -35,7 +35,7 @@ from lerobot_dinov3.envs.features import (
     ROBOMIMIC_TASKS,
 )
 from lerobot_dinov3.envs.controller_state import align_controllers
-from lerobot_dinov3.envs.init_states import load_init_states, pick_init_state
+from lerobot_dinov3.envs.init_states import load_init_states, requested_init_state
 from lerobot_dinov3.envs.robosuite_render import apply_render_setting, ensure_render_setting
 from lerobot_dinov3.envs.rotations import (
     axis_angle_to_rotation_6d,
@@ -202,13 +202,10 @@ class RobomimicEnv(gym.Env):
         env = self.sim_env
         state = options.get("state")
         info: dict[str, Any] = {}
-        if state is None and options.get("episode_index") is not None:
-            if self._init_states is None:
-                raise ValueError("reset(options={'episode_index': ...}) needs init_states_path")
-            info["init_state_position"] = int(options["episode_index"])
-            state = self._init_states[int(options["episode_index"])]
-        elif state is None and self._init_states is not None and seed is not None:
-            info["init_state_position"], state = pick_init_state(self._init_states, seed)
+        if state is None:
+            position, state = requested_init_state(options, self._init_states, seed)
+            if position is not None:
+                info["init_state_position"] = position
         if seed is not None:
             # robosuite 1.5 task classes have no seed argument: placement samplers and joint-init noise draw
             # from the global numpy RNG.
