@@ -54,6 +54,11 @@ def batch(seed: int = 0) -> dict[str, torch.Tensor]:
     data["observation.state"] = torch.randn(BATCH, 2, 9, generator=g)
     data["action"] = torch.randn(BATCH, 16, 10, generator=g).clamp(-1, 1)
     data["action_is_pad"] = torch.zeros(BATCH, 16, dtype=torch.bool)
+    # What LeRobot's dataloader adds: frame indices (distinct frames) and observation padding flags; the
+    # frozen regime's feature cache keys on them (after the warm-up step every frame is cached: the steady
+    # state after one epoch).
+    data["index"] = torch.arange(BATCH) * 10 + 1
+    data["observation.state_is_pad"] = torch.zeros(BATCH, 2, dtype=torch.bool)
     return data
 
 
@@ -140,6 +145,9 @@ def main() -> None:
                 for regime in ("scratch", "frozen", "finetune"):
                     cases.append(Case(f"ours {encoder} {regime} [{tag}]",
                                       lambda e=encoder, r=regime: our_policy(e, r, pretrained), bf16))  # fmt: skip
+                cases.append(Case(f"ours {encoder} frozen, no feature cache [{tag}]",
+                                  lambda e=encoder: our_policy(e, "frozen", pretrained, frozen_feature_cache=False),
+                                  bf16))  # fmt: skip
             if args.only in (None, "resnet18"):
                 cases.append(Case(f"ours resnet18 scratch +EMA +fused AdamW [{tag}]",
                                   lambda: our_policy("resnet18", "scratch", pretrained, use_ema=True), bf16, fused=True))
@@ -152,9 +160,11 @@ def main() -> None:
     medians = {c.name: statistics.median(c.times) for c in cases}
     print(f"\nmedian seconds per training step (batch {BATCH}, {args.rounds} interleaved rounds)")
     for case in cases:
-        base = medians.get(case.name.replace("ours resnet18 scratch +EMA +fused AdamW", "builtin diffusion ResNet-18")
-                           .replace("ours resnet18 scratch", "builtin diffusion ResNet-18"))  # fmt: skip
-        ratio = f"  {medians[case.name] / base:.2f}x built-in" if base and "builtin" not in case.name else ""
+        # Ratios only where the built-in has the same configuration: our ResNet-18 trained from scratch.
+        base_name = (case.name.replace("ours resnet18 scratch +EMA +fused AdamW", "builtin diffusion ResNet-18")
+                     .replace("ours resnet18 scratch", "builtin diffusion ResNet-18"))  # fmt: skip
+        base = medians.get(base_name) if base_name != case.name else None
+        ratio = f"  {medians[case.name] / base:.2f}x built-in" if base else ""
         spread = f"(min {min(case.times):.3f}, max {max(case.times):.3f})"
         print(f"  {case.name:<52s} {medians[case.name]:7.3f} s {spread}{ratio}")
 
