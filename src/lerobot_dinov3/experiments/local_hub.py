@@ -293,7 +293,8 @@ class LocalHubServer:
     """`with LocalHubServer(root) as hub: ...` serves on 127.0.0.1 in a background thread; `hub.url`."""
 
     def __init__(self, root: str | Path, port: int = 0, verbose: bool = False):
-        handler = type("Handler", (_Handler,), {"hub": LocalHub(root)})
+        self.hub = LocalHub(root)
+        handler = type("Handler", (_Handler,), {"hub": self.hub})
         self.httpd = ThreadingHTTPServer(("127.0.0.1", port), handler)
         self.httpd.daemon_threads = True
         self.httpd.verbose = verbose

@@ -36,6 +36,12 @@ class EmaCopy(nn.Module):
             power=power,
             foreach=True,
         )
+        self._bind_shadow()  # drop EMAModel's own clones: the copy's parameters are the shadow
+
+    def _bind_shadow(self) -> None:
+        # Re-bound before every step as well: `load_state_dict` and `.to()` may replace the tensors.
+        shadow = dict(self.model.named_parameters())
+        self._ema.shadow_params = [shadow[name].data for name in self._trainable]
 
     def _source_params(self, source: nn.Module):
         params = dict(source.named_parameters())
@@ -51,9 +57,7 @@ class EmaCopy(nn.Module):
 
     @torch.no_grad()
     def update(self, source: nn.Module) -> None:
-        shadow = dict(self.model.named_parameters())
-        # Bind the shadow list to our own tensors every time: `load_state_dict` and `.to()` may replace them.
-        self._ema.shadow_params = [shadow[name].data for name in self._trainable]
+        self._bind_shadow()
         self._ema.optimization_step = int(self.step)
         self._ema.step([p for _, p in self._source_params(source)])
         self.step.fill_(self._ema.optimization_step)
