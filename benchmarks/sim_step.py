@@ -20,7 +20,7 @@ os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 import numpy as np  # noqa: E402
 
-STEPS = 20
+STEPS = 40
 RESETS = 3
 
 
@@ -38,6 +38,21 @@ def timed_resets(env, n: int) -> float:
     for seed in range(n):
         env.reset(seed=seed)
     return (time.perf_counter() - t) / n
+
+
+def physics_step_time(task: str, n: int, rng) -> float:
+    """Seconds per step of the same robosuite scene built without cameras: the controller + physics floor
+    that no render setting can go below."""
+    from lerobot_dinov3.envs.robomimic_env import make_robosuite_env
+
+    env = make_robosuite_env(task, use_cameras=False)
+    env.reset()
+    t = time.perf_counter()
+    for _ in range(n):
+        env.step(rng.uniform(-0.3, 0.3, 7))
+    seconds = (time.perf_counter() - t) / n
+    env.close()
+    return seconds
 
 
 def vector_step_time(cfg, n: int) -> tuple[float, float]:
@@ -72,9 +87,9 @@ def main() -> None:
 
     print(f"# sim_step benchmark  {time.strftime('%Y-%m-%d %H:%M')}  {platform.node()}  cpus={os.cpu_count()}")
     print(f"# load average at start: {os.getloadavg()[0]:.2f}  MUJOCO_GL={os.environ['MUJOCO_GL']}")
-    print("# step = mean of %d steps with two 84x84 cameras; reset = mean of %d seeded resets" % (STEPS, RESETS))
+    print("# step = mean of %d steps with two 84x84 cameras (fast = MSAA and reflections off + frustum culling); reset = mean of %d seeded resets" % (STEPS, RESETS))
     header = (
-        f"{'task':8s} {'step fast ms':>12s} {'step default ms':>15s} {'reset fast ms':>13s} "
+        f"{'task':8s} {'step fast ms':>12s} {'step default ms':>15s} {'no-camera ms':>12s} {'reset fast ms':>13s} "
         f"{'reset default ms':>16s} {'make s':>7s} {'ep/min b=1':>10s} {'async b=2 step ms':>17s} {'ep/min b=2':>10s}"
     )
     print(header)
@@ -90,11 +105,12 @@ def main() -> None:
             row[f"step_{setting}"] = timed_steps(env, STEPS, rng)
             row[f"reset_{setting}"] = timed_resets(env, RESETS)
             env.close()
+        row["physics"] = physics_step_time(task, STEPS, rng)
         _, vec_step = vector_step_time(RobomimicEnvConfig(task=task), STEPS)
         b1 = episodes_per_min(1, ROBOMIMIC_MAX_STEPS, row["step_fast"], row["reset_fast"])
         b2 = episodes_per_min(2, ROBOMIMIC_MAX_STEPS, vec_step, row["reset_fast"])
         print(
-            f"{task:8s} {row['step_fast'] * 1e3:12.1f} {row['step_default'] * 1e3:15.1f} "
+            f"{task:8s} {row['step_fast'] * 1e3:12.1f} {row['step_default'] * 1e3:15.1f} {row['physics'] * 1e3:12.1f} "
             f"{row['reset_fast'] * 1e3:13.1f} {row['reset_default'] * 1e3:16.1f} {row['make']:7.2f} "
             f"{b1:10.2f} {vec_step * 1e3:17.1f} {b2:10.2f}",
             flush=True,
@@ -106,7 +122,7 @@ def main() -> None:
     env.close()
     _, vec_step = vector_step_time(PushtDPEnvConfig(), 100)
     print(
-        f"{'pusht':8s} {step * 1e3:12.1f} {'n/a':>15s} {reset * 1e3:13.1f} {'n/a':>16s} {'':>7s} "
+        f"{'pusht':8s} {step * 1e3:12.1f} {'n/a':>15s} {'n/a':>12s} {reset * 1e3:13.1f} {'n/a':>16s} {'':>7s} "
         f"{episodes_per_min(1, PUSHT_MAX_STEPS, step, reset):10.2f} {vec_step * 1e3:17.1f} "
         f"{episodes_per_min(2, PUSHT_MAX_STEPS, vec_step, reset):10.2f}"
     )

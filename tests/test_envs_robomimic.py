@@ -15,7 +15,7 @@ from lerobot_dinov3.envs import features as F
 from lerobot_dinov3.envs.configs import RobomimicEnvConfig
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
-from lerobot_dinov3.envs.robosuite_render import ensure_render_setting
+from lerobot_dinov3.envs.robosuite_render import RenderOnOwnContext, ensure_render_setting
 
 _ENVS: dict[tuple[str, str], RobomimicEnv] = {}
 
@@ -206,3 +206,37 @@ def test_render_setting_survives_xml_reset(get_env):
     obs, _ = env.reset(seed=0)
     assert env.sim_env.sim.model._model.vis.quality.offsamples == 0
     assert obs["pixels"]["agentview"].dtype == np.uint8
+
+
+def test_each_env_renders_with_its_own_gl_context(get_env):
+    """robosuite draws with whatever GL context is current; several envs in one process (a sync vector env)
+    must still each render their own scene."""
+    lift = get_env("lift")
+    before = lift.reset(seed=5)[0]["pixels"]
+    get_env("square").reset(seed=0)  # its context is now the current one
+    after = lift.reset(seed=5)[0]["pixels"]
+    for cam in F.ROBOMIMIC_CAMERAS:
+        np.testing.assert_array_equal(before[cam], after[cam])
+
+
+@pytest.mark.parametrize("task", ["lift", "can", "square"])
+def test_frustum_culling_is_exact(get_env, task):
+    """Culling geoms outside each camera's frustum never changes a pixel, over varied arm poses; and it
+    does cull (the wrist camera cannot see most of the arm)."""
+    env = get_env(task)
+    env.reset(seed=3)
+    ctx = env.sim_env.sim._render_context_offscreen
+    assert isinstance(ctx.render, RenderOnOwnContext)
+    rng = np.random.default_rng(0)
+    culled = {}
+    for _ in range(8):
+        for _ in range(3):
+            env.step(rng.uniform(-1, 1, 7).astype(np.float32))
+        for cam in F.ROBOMIMIC_CAMERAS:
+            camera_id = env.sim_env.sim.model.camera_name2id(cam)
+            ctx.render(84, 84, camera_id=camera_id)
+            fast = ctx.read_pixels(84, 84)
+            ctx.render.draw_scene(84, 84, camera_id=camera_id)
+            np.testing.assert_array_equal(fast, ctx.read_pixels(84, 84), err_msg=f"{task} {cam}")
+            culled[cam] = len(ctx.render.culled_geoms(camera_id, 84, 84))
+    assert culled["robot0_eye_in_hand"] >= 10
