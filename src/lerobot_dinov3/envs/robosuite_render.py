@@ -105,9 +105,16 @@ class RenderOnOwnContext:
 
     def culled_geoms(self, camera: int, width: int, height: int) -> np.ndarray | None:
         """Indices of drawn geoms whose bounding box is entirely outside the camera's frustum."""
+        import mujoco
+
         model, data = self.ctx.model._model, self.ctx.data._data
         if self.hidden_group is None or np.any(model.cam_sensorsize[camera]):
             return None  # physical-sensor intrinsics: a different frustum; draw everything
+        flags = self.ctx.scn.flags
+        if flags[mujoco.mjtRndFlag.mjRND_REFLECTION] or (
+            flags[mujoco.mjtRndFlag.mjRND_SHADOW] and np.any(model.light_castshadow)
+        ):
+            return None  # a geom out of view could still show in a reflection or cast a shadow into view
         drawn = np.asarray(self.ctx.vopt.geomgroup, dtype=bool)[model.geom_group]
         # Planes and other unbounded geoms have rbound 0: never cull those.
         candidates = np.flatnonzero(drawn & (model.geom_rbound > 0))
