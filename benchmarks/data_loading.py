@@ -2,7 +2,10 @@
 
 Samples carry 2 cameras x 2 observation steps of 84x84 frames, the 9-d state window and 16 actions
 (`diffusion_dinov3`'s delta timestamps). Compare a video dataset (`convert`'s default) with an images one
-(`convert --images`) and the DataLoader worker count:
+(`convert --images`), the video decoder (torchcodec, lerobot-train's default where it loads, or pyav) and the
+DataLoader worker count. Workers use lerobot-train's default "spawn" context (a forked worker inherits
+torchcodec decoders the parent already opened and fails with "Could not push packet to decoder"). A last
+row loads only the state and action windows: LeRobot's per-sample floor without any image.
 
     lerobot-dinov3 convert robomimic demos.hdf5 --root data/lift_video --repo-id b/v --action-space abs
     lerobot-dinov3 convert robomimic demos.hdf5 --root data/lift_images --repo-id b/i --action-space abs --images
@@ -20,20 +23,23 @@ import torch
 from train_step import machine
 
 
-def throughput(root: Path, workers: int, batches: int, batch_size: int) -> float:
+def throughput(root: Path, workers: int, batches: int, batch_size: int, backend: str = "torchcodec",
+               cameras: bool = True) -> float:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
 
     config = DiffusionDinov3Config()
     fps = 20
-    keys = ["observation.state", "observation.images.agentview", "observation.images.robot0_eye_in_hand"]
+    keys = ["observation.state"]
+    if cameras:
+        keys += ["observation.images.agentview", "observation.images.robot0_eye_in_hand"]
     delta = {k: [i / fps for i in config.observation_delta_indices] for k in keys}
     delta["action"] = [i / fps for i in config.action_delta_indices]
-    dataset = LeRobotDataset("bench/data", root=root, delta_timestamps=delta, video_backend="pyav")
+    dataset = LeRobotDataset("bench/data", root=root, delta_timestamps=delta, video_backend=backend)
     loader = torch.utils.data.DataLoader(
         dataset, batch_size=batch_size, shuffle=True, num_workers=workers,
-        multiprocessing_context="fork" if workers else None, persistent_workers=False,
+        multiprocessing_context="spawn" if workers else None, persistent_workers=False,
     )  # fmt: skip
     iterator = iter(loader)
     next(iterator)  # worker start-up and first decode are not the steady state
@@ -56,9 +62,13 @@ def main() -> None:
     print("machine:", machine())
     print(f"samples/s (batch {args.batch_size}; one sample = 2 cameras x 2 frames + state + 16 actions)")
     for root in args.datasets:
-        for workers in (0, 2):
-            rate = throughput(root, workers, args.batches, args.batch_size)
-            print(f"  {root.name:<24s} num_workers={workers}: {rate:8.0f} samples/s")
+        videos = any((root / "videos").glob("*"))
+        for backend in ("torchcodec", "pyav") if videos else ("images",):
+            for workers in (0, 2):
+                rate = throughput(root, workers, args.batches, args.batch_size, backend if videos else "pyav")
+                print(f"  {root.name:<24s} {backend:<10s} num_workers={workers}: {rate:8.0f} samples/s", flush=True)
+    rate = throughput(args.datasets[0], 0, args.batches, args.batch_size, cameras=False)
+    print(f"  {args.datasets[0].name:<24s} state + actions only, num_workers=0: {rate:8.0f} samples/s")
 
 
 if __name__ == "__main__":

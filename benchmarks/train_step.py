@@ -8,7 +8,8 @@ are comparable even though this shared machine's absolute speed drifts.
 
 A step is what lerobot-train does: forward, backward, grad-norm clip, optimizer step, zero_grad, and the
 policy's `update()` (our EMA). "identical settings" runs our ResNet-18 configuration exactly like the
-built-in (same optimizer, no EMA); "our options" adds what our defaults / flags turn on.
+built-in (same optimizer, no EMA, default memory layout); "our options" adds what our defaults turn on
+(EMA, fused AdamW, NHWC convolutions under bf16).
 
     .venv/bin/python benchmarks/train_step.py [--rounds 3] [--only resnet18]
 """
@@ -81,7 +82,8 @@ def our_policy(encoder: str, regime: str, pretrained: dict[str, Path], **overrid
 
     inputs, outputs = features()
     settings = {**SHARED, "pretrained_backbone_weights": None, "vision_encoder": encoder, "encoder_regime": regime,
-                "pretrained_encoder": str(pretrained[encoder]), "use_ema": False, **overrides}  # fmt: skip
+                "pretrained_encoder": str(pretrained[encoder]), "use_ema": False, "encoder_channels_last": False,
+                **overrides}  # fmt: skip
     return DiffusionDinov3Policy(DiffusionDinov3Config(input_features=inputs, output_features=outputs, **settings))
 
 
@@ -100,17 +102,14 @@ def save_random_pretrained(root: Path) -> dict[str, Path]:
 
 
 class Case:
-    def __init__(self, name: str, make, bf16: bool = False, fused: bool = False, channels_last: bool = False):
+    def __init__(self, name: str, make, bf16: bool = False, fused: bool = False):
         self.name, self.bf16, self.times = name, bf16, []
         self.policy = make()
         self.policy.train()
         params = self.policy.get_optim_params()
         self.optimizer = torch.optim.AdamW(params, lr=1e-4, weight_decay=1e-6, fused=True if fused else None)
-        self.channels_last = channels_last
 
     def step(self, data: dict[str, torch.Tensor]) -> float:
-        if self.channels_last:
-            data = {k: v.contiguous(memory_format=torch.channels_last) if v.ndim == 4 else v for k, v in data.items()}
         start = time.perf_counter()
         self.policy.train()
         autocast = torch.autocast("cpu", dtype=torch.bfloat16) if self.bf16 else contextlib.nullcontext()
@@ -149,8 +148,9 @@ def main() -> None:
                                   lambda e=encoder: our_policy(e, "frozen", pretrained, frozen_feature_cache=False),
                                   bf16))  # fmt: skip
             if args.only in (None, "resnet18"):
-                cases.append(Case(f"ours resnet18 scratch +EMA +fused AdamW [{tag}]",
-                                  lambda: our_policy("resnet18", "scratch", pretrained, use_ema=True), bf16, fused=True))
+                cases.append(Case(f"ours resnet18 scratch +EMA +fused AdamW +NHWC [{tag}]",
+                                  lambda: our_policy("resnet18", "scratch", pretrained, use_ema=True,
+                                                     encoder_channels_last=True), bf16, fused=True))  # fmt: skip
         data = batch()
         for case in cases:  # warm-up (allocator, oneDNN kernel selection)
             case.step(data)
@@ -161,7 +161,7 @@ def main() -> None:
     print(f"\nmedian seconds per training step (batch {BATCH}, {args.rounds} interleaved rounds)")
     for case in cases:
         # Ratios only where the built-in has the same configuration: our ResNet-18 trained from scratch.
-        base_name = (case.name.replace("ours resnet18 scratch +EMA +fused AdamW", "builtin diffusion ResNet-18")
+        base_name = (case.name.replace("ours resnet18 scratch +EMA +fused AdamW +NHWC", "builtin diffusion ResNet-18")
                      .replace("ours resnet18 scratch", "builtin diffusion ResNet-18"))  # fmt: skip
         base = medians.get(base_name) if base_name != case.name else None
         ratio = f"  {medians[case.name] / base:.2f}x built-in" if base else ""

@@ -187,3 +187,28 @@ def test_frozen_cache_matches_the_live_encoder_and_computes_each_frame_once(enco
     model.eval()  # evaluation runs the encoder live
     live = model._prepare_global_conditioning(batch)
     assert torch.allclose(cached, live, atol=2e-3, rtol=2e-3)
+
+
+def test_resnet_runs_channels_last_only_under_bf16():
+    """`encoder_channels_last` hands the ResNet trunk NHWC inputs under bf16 autocast (oneDNN's fast path)
+    and the default layout in fp32, and the layout does not change the features."""
+    from lerobot_dinov3.policy.vision_encoders import make_camera_encoders
+
+    torch.manual_seed(0)
+    encoder = make_camera_encoders(make_config(vision_encoder="resnet18", encoder_regime="scratch"), 1, False)[0]
+    encoder.eval()
+    seen = []
+    encoder.features.encoder.backbone[0].register_forward_pre_hook(
+        lambda module, args: seen.append(args[0].is_contiguous(memory_format=torch.channels_last))
+    )
+    x = torch.rand(3, 3, 84, 84)
+    with torch.no_grad():
+        fp32 = encoder(x)
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            nhwc = encoder(x)
+        encoder.features.channels_last = False
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            nchw = encoder(x)
+    assert seen == [False, True, False]
+    torch.testing.assert_close(nhwc.float(), nchw.float(), rtol=0.05, atol=0.05)
+    torch.testing.assert_close(nhwc.float(), fp32, rtol=0.1, atol=0.1)

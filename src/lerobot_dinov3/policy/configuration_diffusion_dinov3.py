@@ -76,6 +76,8 @@ class DiffusionDinov3Config(DiffusionConfig):
             reuse it on later steps (see policy/feature_cache.py: a bank of `frozen_cache_crops` crops per frame
             replaces a fresh random crop every step). Evaluation always runs the encoder live.
         frozen_cache_crops: crop positions cached per frame (centre + random ones; 1 = centre only).
+        encoder_channels_last: ResNet only; under bf16 (`--policy.use_amp=true`) feed the convolutions NHWC
+            (channels_last) tensors, oneDNN's fast layout on CPU. No effect in fp32 or on the ViT.
         encoder_architecture: filled in automatically with the pretrained checkpoint's architecture (JSON), so a
             saved policy is rebuilt without contacting the Hub.
         optimizer_fused: use PyTorch's fused AdamW kernel (`--optimizer.type=adamw_fused`); false gives
@@ -109,6 +111,7 @@ class DiffusionDinov3Config(DiffusionConfig):
     encoder_architecture: str | None = None
     frozen_feature_cache: bool = True
     frozen_cache_crops: int = 4
+    encoder_channels_last: bool = True
 
     optimizer_fused: bool = True
 

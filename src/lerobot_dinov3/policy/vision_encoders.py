@@ -111,8 +111,14 @@ class Resnet18Features(nn.Module):
         self.encoder = md.DiffusionRgbEncoder(config)
         self.encoder.do_crop = False
         self.feature_dim = self.encoder.feature_dim
+        self.channels_last = config.encoder_channels_last
 
     def backbone_features(self, x: Tensor) -> Tensor:
+        if self.channels_last and _bf16_active(x):
+            # oneDNN's bf16 (AMX) convolutions are fastest on NHWC inputs: 1.4x on the trunk's forward +
+            # backward, measured. The weights keep the default layout (safetensors saves only contiguous
+            # tensors; oneDNN reorders them internally either way). In fp32 NHWC is slower, so it stays off.
+            x = x.contiguous(memory_format=torch.channels_last)
         return self.encoder.backbone(x)
 
     def head_features(self, features: Tensor) -> Tensor:
@@ -122,6 +128,13 @@ class Resnet18Features(nn.Module):
     @property
     def pretrained_module(self) -> nn.Module:
         return self.encoder.backbone
+
+
+def _bf16_active(x: Tensor) -> bool:
+    if x.dtype == torch.bfloat16:
+        return True
+    device = x.device.type
+    return torch.is_autocast_enabled(device) and torch.get_autocast_dtype(device) == torch.bfloat16
 
 
 class CameraEncoder(nn.Module):
