@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(VENV)/bin/python benchmarks/train_step.py
 	$(VENV)/bin/python benchmarks/inference.py
 	$(VENV)/bin/python benchmarks/sim_step.py
+	$(VENV)/bin/python benchmarks/encoder_flops.py
 
 clean:
 	rm -rf $(VENV) outputs
