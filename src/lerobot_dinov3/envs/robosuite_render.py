@@ -9,13 +9,13 @@ too; never tweak rendering anywhere else.
 The fast setting also culls, per camera and per render, the geoms whose bounding box lies outside the
 camera's view frustum (the Panda's 168k-face meshes are most of the cost, and the wrist camera sees only
 the fingers). Culling is exact: a geom outside the frustum contributes no pixel, and a test checks that
-the images are identical with and without it. It saves ~40% of the render time.
+the images are identical with and without it. It cuts the per-camera cost from 17-25 ms to 10-19 ms.
 
 Both settings also make the sim's own GL context current before each render. robosuite does not, so with
 several envs in one process (a sync vector env, the tests) every scene was drawn with whichever context
 was made current last, i.e. with another scene's uploaded meshes and textures.
 
-Both knobs live on the offscreen render context, which robosuite recreates only when the sim itself is
+All of this lives on the offscreen render context, which robosuite recreates only when the sim itself is
 recreated (a hard reset or `reset_from_xml_string`). `ensure_render_setting` is cheap and idempotent:
 call it after every reset and it re-applies the setting only when the context changed.
 """
