@@ -60,37 +60,40 @@ def main() -> None:
     peak = {"fp32": matmul_peak(torch.float32, args.repeats), "bf16": matmul_peak(torch.bfloat16, args.repeats)}
     print(f"2048^3 matmul peak: fp32 {peak['fp32'] / 1e9:.0f} GFLOP/s, bf16 {peak['bf16'] / 1e9:.0f} GFLOP/s")
     images = torch.rand(IMAGES, 3, SIDE, SIDE)
-    print(f"\nencoder forward, {IMAGES} images of {SIDE}x{SIDE}, no grad (best of {args.repeats})")
+    print(f"\nencoder, {IMAGES} images of {SIDE}x{SIDE} (best of {args.repeats}); ResNet NHWC = "
+          "`encoder_channels_last` (inputs only, as the policy runs it; it acts under bf16 only)")  # fmt: skip
     for name, module in encoders():
         with FlopCounterMode(display=False) as counter, torch.no_grad():
             module.backbone_features(images)
         flops = counter.get_total_flops()
-        variants = [("eager", module.backbone_features)]
-        if args.compile:
-            variants.append(("compiled", torch.compile(module.backbone_features)))
-        for label, forward in variants:
+        layouts = (False, True) if name == "resnet18" else (None,)
+        for compiled in (False, True) if args.compile else (False,):
+            forward = torch.compile(module.backbone_features) if compiled else module.backbone_features
             for precision in ("fp32", "bf16"):
-                autocast = (torch.autocast("cpu", dtype=torch.bfloat16) if precision == "bf16"
-                            else contextlib.nullcontext())  # fmt: skip
-                layouts = [("", images)]
-                if name == "resnet18":
-                    layouts.append((" channels_last", images.contiguous(memory_format=torch.channels_last)))
-                for layout, x in layouts:
-                    if layout:
-                        module.to(memory_format=torch.channels_last)
+                for nhwc in layouts:
+                    if nhwc is not None:
+                        module.channels_last = nhwc
+                    passes = [("forward", False)] + ([] if compiled else [("forward+backward", True)])
+                    for label, backward in passes:
+                        seconds = best_seconds(lambda: _run(forward, images, precision, backward), args.repeats)
+                        work = flops * (3 if backward else 1)  # backward ~ 2x the forward's matmuls
+                        layout = "" if nhwc is None else (" NHWC" if nhwc else " NCHW")
+                        print(f"  {name:14s} {'compiled' if compiled else 'eager':8s} {precision}{layout:5s} "
+                              f"{label:16s} {seconds * 1e3:7.0f} ms  {work / seconds / 1e9:6.0f} GFLOP/s = "
+                              f"{100 * work / seconds / peak[precision]:3.0f}% of the {precision} peak",
+                              flush=True)  # fmt: skip
+        print(f"  ({name}: {flops / IMAGES / 1e9:.2f} GFLOP/image forward)")
 
-                    def run(x=x, forward=forward, autocast=autocast):
-                        with torch.no_grad(), autocast:
-                            forward(x)
 
-                    start = time.perf_counter()
-                    seconds = best_seconds(run, args.repeats)
-                    rate = flops / seconds
-                    print(f"  {name:14s} {label:8s} {precision}{layout:14s} {seconds * 1e3:7.0f} ms  "
-                          f"{rate / 1e9:6.0f} GFLOP/s = {100 * rate / peak[precision]:3.0f}% of the {precision} peak"
-                          f"  ({flops / IMAGES / 1e9:.2f} GFLOP/image; incl. warm-up {time.perf_counter() - start:.0f} s)",
-                          flush=True)  # fmt: skip
-                    module.to(memory_format=torch.contiguous_format)
+def _run(forward, images: torch.Tensor, precision: str, backward: bool) -> None:
+    autocast = torch.autocast("cpu", dtype=torch.bfloat16) if precision == "bf16" else contextlib.nullcontext()
+    if not backward:
+        with torch.no_grad(), autocast:
+            forward(images)
+        return
+    with autocast:
+        out = forward(images)
+    out.float().sum().backward()
 
 
 if __name__ == "__main__":

@@ -28,11 +28,10 @@ from train_step import machine, save_random_pretrained
 
 
 def load_batches(root: Path, meta, config, count: int, batch_size: int) -> list[dict]:
+    from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    delta = {key: [i / meta.fps for i in config.observation_delta_indices] for key in config.input_features}
-    delta["action"] = [i / meta.fps for i in config.action_delta_indices]
-    dataset = LeRobotDataset("bench/data", root=root, delta_timestamps=delta)
+    dataset = LeRobotDataset("bench/data", root=root, delta_timestamps=resolve_delta_timestamps(config, meta))
     loader = torch.utils.data.DataLoader(dataset, batch_size=batch_size, shuffle=True,
                                          generator=torch.Generator().manual_seed(0))  # fmt: skip
     batches = []
@@ -86,6 +85,8 @@ def train(policy, preprocess, batches: list[dict], steps: int, seed: int, fast: 
 def main() -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
+    from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("dataset", type=Path, help="root of a converted robomimic LeRobotDataset")
     parser.add_argument("--steps", type=int, default=60)
@@ -99,8 +100,8 @@ def main() -> None:
     meta = LeRobotDatasetMetadata("bench/data", root=args.dataset)
     with tempfile.TemporaryDirectory() as tmp:
         pretrained = save_random_pretrained(Path(tmp))["dinov3_vits16"]
-        probe, _ = make_policy(meta, "frozen", pretrained, fast=False)  # every regime reads the same frames
-        batches = load_batches(args.dataset, meta, probe.config, 32, args.batch_size)
+        # Every regime reads the same frames: the observation / action windows do not depend on the regime.
+        batches = load_batches(args.dataset, meta, DiffusionDinov3Config(), 32, args.batch_size)
         for regime in args.regimes:
             results = {False: [], True: []}
             for fast in (False, True):

@@ -89,7 +89,7 @@ def main() -> None:
     print(f"# load average at start: {os.getloadavg()[0]:.2f}  MUJOCO_GL={os.environ['MUJOCO_GL']}")
     print("# step = mean of %d steps with two 84x84 cameras (fast = MSAA and reflections off + frustum culling); reset = mean of %d seeded resets" % (STEPS, RESETS))
     header = (
-        f"{'task':8s} {'step fast ms':>12s} {'step default ms':>15s} {'no-camera ms':>12s} {'reset fast ms':>13s} "
+        f"{'task':8s} {'step fast ms':>12s} {'fast, no cull ms':>16s} {'step default ms':>15s} {'no-camera ms':>12s} {'reset fast ms':>13s} "
         f"{'reset default ms':>16s} {'make s':>7s} {'ep/min b=1':>10s} {'async b=2 step ms':>17s} {'ep/min b=2':>10s}"
     )
     print(header)
@@ -103,6 +103,10 @@ def main() -> None:
             if setting == "fast":
                 row["make"] = time.perf_counter() - t
             row[f"step_{setting}"] = timed_steps(env, STEPS, rng)
+            if setting == "fast":  # the same setting with frustum culling switched off: what culling saves
+                env.sim_env.sim._render_context_offscreen.render.cull = False
+                row["step_nocull"] = timed_steps(env, STEPS, rng)
+                env.sim_env.sim._render_context_offscreen.render.cull = True
             row[f"reset_{setting}"] = timed_resets(env, RESETS)
             env.close()
         row["physics"] = physics_step_time(task, STEPS, rng)
@@ -110,7 +114,7 @@ def main() -> None:
         b1 = episodes_per_min(1, ROBOMIMIC_MAX_STEPS, row["step_fast"], row["reset_fast"])
         b2 = episodes_per_min(2, ROBOMIMIC_MAX_STEPS, vec_step, row["reset_fast"])
         print(
-            f"{task:8s} {row['step_fast'] * 1e3:12.1f} {row['step_default'] * 1e3:15.1f} {row['physics'] * 1e3:12.1f} "
+            f"{task:8s} {row['step_fast'] * 1e3:12.1f} {row['step_nocull'] * 1e3:16.1f} {row['step_default'] * 1e3:15.1f} {row['physics'] * 1e3:12.1f} "
             f"{row['reset_fast'] * 1e3:13.1f} {row['reset_default'] * 1e3:16.1f} {row['make']:7.2f} "
             f"{b1:10.2f} {vec_step * 1e3:17.1f} {b2:10.2f}",
             flush=True,
@@ -122,7 +126,7 @@ def main() -> None:
     env.close()
     _, vec_step = vector_step_time(PushtDPEnvConfig(), 100)
     print(
-        f"{'pusht':8s} {step * 1e3:12.1f} {'n/a':>15s} {'n/a':>12s} {reset * 1e3:13.1f} {'n/a':>16s} {'':>7s} "
+        f"{'pusht':8s} {step * 1e3:12.1f} {'n/a':>16s} {'n/a':>15s} {'n/a':>12s} {reset * 1e3:13.1f} {'n/a':>16s} {'':>7s} "
         f"{episodes_per_min(1, PUSHT_MAX_STEPS, step, reset):10.2f} {vec_step * 1e3:17.1f} "
         f"{episodes_per_min(2, PUSHT_MAX_STEPS, vec_step, reset):10.2f}"
     )

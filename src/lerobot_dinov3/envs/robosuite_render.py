@@ -9,7 +9,7 @@ too; never tweak rendering anywhere else.
 The fast setting also culls, per camera and per render, the geoms whose bounding box lies outside the
 camera's view frustum (the Panda's 168k-face meshes are most of the cost, and the wrist camera sees only
 the fingers). Culling is exact: a geom outside the frustum contributes no pixel, and a test checks that
-the images are identical with and without it. It cuts the per-camera cost from 17-25 ms to 10-19 ms.
+the images are identical with and without it. `benchmarks/sim_step.py` times the step with it on and off.
 
 Both settings also make the sim's own GL context current before each render. robosuite does not, so with
 several envs in one process (a sync vector env, the tests) every scene was drawn with whichever context

@@ -115,9 +115,9 @@ class Resnet18Features(nn.Module):
 
     def backbone_features(self, x: Tensor) -> Tensor:
         if self.channels_last and _bf16_active(x):
-            # oneDNN's bf16 (AMX) convolutions are fastest on NHWC inputs: 1.4x on the trunk's forward +
-            # backward, measured. The weights keep the default layout (safetensors saves only contiguous
-            # tensors; oneDNN reorders them internally either way). In fp32 NHWC is slower, so it stays off.
+            # oneDNN's bf16 (AMX) convolutions are fastest on NHWC inputs (benchmarks/encoder_flops.py). The
+            # weights keep the default layout: safetensors saves only contiguous tensors, and oneDNN reorders
+            # them internally either way. In fp32 it measured slower during development, so it stays off there.
             x = x.contiguous(memory_format=torch.channels_last)
         return self.encoder.backbone(x)
 
