@@ -1,7 +1,7 @@
 """Simulation cost per task: step time with both 84x84 cameras (fast vs robosuite's default render, same
 run), reset time, and env-only evaluation throughput (episodes/min) at batch_size 1 and 2.
 
-Run: MUJOCO_GL=egl PYOPENGL_PLATFORM=egl .venv/bin/python benchmarks/sim_step.py  (~1.5-2 min on 2 cores)
+Run: MUJOCO_GL=egl PYOPENGL_PLATFORM=egl .venv/bin/python benchmarks/sim_step.py  (~3 min on 2 cores)
 
 Episodes/min are computed for worst-case full-length episodes (400 robomimic / 300 Push-T steps, i.e.
 failures) from the measured step and reset times, with no policy inference: batch 1 = one sync env,
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import platform
+import statistics
 import time
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -22,6 +23,7 @@ import numpy as np  # noqa: E402
 
 STEPS = 40
 RESETS = 3
+ROUNDS = 5
 
 
 def timed_steps(env, n: int, rng) -> float:
@@ -75,6 +77,19 @@ def vector_step_time(cfg, n: int) -> tuple[float, float]:
     return startup, per_step
 
 
+def fast_variants(env, rng) -> dict[str, float]:
+    """Median step time of the fast setting as is and with frustum culling switched off (what culling
+    saves), measured in interleaved rounds so the machine's drift affects both alike."""
+    draw = env.sim_env.sim._render_context_offscreen.render
+    times = {"step_fast": [], "step_nocull": []}
+    for _ in range(ROUNDS):
+        times["step_fast"].append(timed_steps(env, STEPS, rng))
+        draw.cull = False
+        times["step_nocull"].append(timed_steps(env, STEPS, rng))
+        draw.cull = True
+    return {name: statistics.median(values) for name, values in times.items()}
+
+
 def episodes_per_min(batch: int, steps: int, step_s: float, reset_s: float) -> float:
     return 60.0 * batch / (steps * step_s + reset_s)
 
@@ -87,7 +102,7 @@ def main() -> None:
 
     print(f"# sim_step benchmark  {time.strftime('%Y-%m-%d %H:%M')}  {platform.node()}  cpus={os.cpu_count()}")
     print(f"# load average at start: {os.getloadavg()[0]:.2f}  MUJOCO_GL={os.environ['MUJOCO_GL']}")
-    print("# step = mean of %d steps with two 84x84 cameras (fast = MSAA and reflections off + frustum culling); reset = mean of %d seeded resets" % (STEPS, RESETS))
+    print("# step = mean of %d steps with two 84x84 cameras (fast = MSAA and reflections off + frustum culling; fast columns: median of %d interleaved rounds); reset = mean of %d seeded resets" % (STEPS, ROUNDS, RESETS))
     header = (
         f"{'task':8s} {'step fast ms':>12s} {'fast, no cull ms':>16s} {'step default ms':>15s} {'no-camera ms':>12s} {'reset fast ms':>13s} "
         f"{'reset default ms':>16s} {'make s':>7s} {'ep/min b=1':>10s} {'async b=2 step ms':>17s} {'ep/min b=2':>10s}"
@@ -102,11 +117,10 @@ def main() -> None:
             env.reset(seed=0)
             if setting == "fast":
                 row["make"] = time.perf_counter() - t
-            row[f"step_{setting}"] = timed_steps(env, STEPS, rng)
-            if setting == "fast":  # the same setting with frustum culling switched off: what culling saves
-                env.sim_env.sim._render_context_offscreen.render.cull = False
-                row["step_nocull"] = timed_steps(env, STEPS, rng)
-                env.sim_env.sim._render_context_offscreen.render.cull = True
+            if setting == "fast":
+                row.update(fast_variants(env, rng))
+            else:
+                row["step_default"] = timed_steps(env, STEPS, rng)
             row[f"reset_{setting}"] = timed_resets(env, RESETS)
             env.close()
         row["physics"] = physics_step_time(task, STEPS, rng)
