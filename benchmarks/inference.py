@@ -42,20 +42,48 @@ def ours(encoder: str, **overrides):
     return DiffusionDinov3Policy(DiffusionDinov3Config(input_features=inputs, output_features=outputs, **settings))
 
 
-def chunk_latency(policy, repeats: int) -> list[float]:
-    policy.eval()
+def chunk_latency(policy, obs) -> float:
+    policy.reset()
+    start = time.perf_counter()
+    actions = policy.predict_action_chunk(obs)
+    elapsed = time.perf_counter() - start
+    assert actions.shape == (1, 8, 10) and torch.isfinite(actions).all()
+    return elapsed
+
+
+def interleaved_latencies(cases: dict, repeats: int) -> dict[str, list[float]]:
+    """Each round times one chunk of every case in turn (after 2 warm-up rounds), so the machine's drift
+    hits all cases alike and the ratios hold even when absolute times wander."""
     obs = observation()
-    times = []
+    times: dict[str, list[float]] = {name: [] for name in cases}
+    for policy in cases.values():
+        policy.eval()
     with torch.inference_mode():
-        for i in range(repeats + 2):
-            policy.reset()
-            start = time.perf_counter()
-            actions = policy.predict_action_chunk(obs)
-            elapsed = time.perf_counter() - start
-            assert actions.shape == (1, 8, 10) and torch.isfinite(actions).all()
-            if i >= 2:  # warm-up
-                times.append(elapsed)
+        for round_ in range(repeats + 2):
+            for name, policy in cases.items():
+                elapsed = chunk_latency(policy, obs)
+                if round_ >= 2:
+                    times[name].append(elapsed)
     return times
+
+
+def read_bandwidth(nbytes: int, repeats: int = 10) -> float:
+    """Bytes/s this machine streams when reading a buffer of `nbytes` again and again (what a batch-1 U-Net
+    does with its weights at every denoising step)."""
+    buffer = torch.ones(nbytes // 4)
+    buffer.sum()
+    start = time.perf_counter()
+    for _ in range(repeats):
+        buffer.sum()
+    return nbytes * repeats / (time.perf_counter() - start)
+
+
+def weight_floor(policy, steps: int) -> tuple[float, float, float]:
+    """(U-Net weight MB, read GB/s, ms): the time `steps` U-Net evaluations need just to read the weights
+    once each; no batch-1 implementation on this machine can beat it without shrinking the weights."""
+    nbytes = sum(p.numel() * p.element_size() for p in policy.diffusion.unet.parameters())
+    bandwidth = read_bandwidth(nbytes)
+    return nbytes / 1e6, bandwidth / 1e9, steps * nbytes / bandwidth * 1e3
 
 
 def main() -> None:
@@ -71,12 +99,14 @@ def main() -> None:
         "ours ResNet-18, DDIM-10": ours("resnet18", noise_scheduler_type="DDIM", num_inference_steps=10),
         "ours DINOv3 ViT-S/16, DDIM-10": ours("dinov3_vits16", noise_scheduler_type="DDIM", num_inference_steps=10),
     }
-    results = {name: statistics.median(chunk_latency(policy, args.repeats)) for name, policy in cases.items()}
+    results = {name: statistics.median(t) for name, t in interleaved_latencies(cases, args.repeats).items()}
     reference = results["builtin diffusion ResNet-18, DDPM-100 (its default)"]
-    print(f"\nmedian latency of one 8-action chunk at batch 1 ({args.repeats} repeats)")
+    print(f"\nmedian latency of one 8-action chunk at batch 1 ({args.repeats} interleaved rounds)")
     for name, seconds in results.items():
         print(f"  {name:<54s} {seconds * 1000:8.1f} ms   {reference / seconds:5.1f}x faster than built-in DDPM-100")
-
+    megabytes, gigabytes_per_s, floor_ms = weight_floor(cases["ours ResNet-18, DDIM-10"], steps=10)
+    print(f"\nweight-streaming floor of DDIM-10: U-Net weights {megabytes:.0f} MB (fp32) read at {gigabytes_per_s:.1f} GB/s "
+          f"(measured now) x 10 steps = {floor_ms:.1f} ms, before any arithmetic or encoder")
 
 if __name__ == "__main__":
     main()
