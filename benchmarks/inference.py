@@ -108,5 +108,6 @@ def main() -> None:
     print(f"\nweight-streaming floor of DDIM-10: U-Net weights {megabytes:.0f} MB (fp32) read at {gigabytes_per_s:.1f} GB/s "
           f"(measured now) x 10 steps = {floor_ms:.1f} ms, before any arithmetic or encoder")
 
+
 if __name__ == "__main__":
     main()
