@@ -147,6 +147,10 @@ def main() -> None:
                 cases.append(Case(f"ours {encoder} frozen, no feature cache [{tag}]",
                                   lambda e=encoder: our_policy(e, "frozen", pretrained, frozen_feature_cache=False),
                                   bf16))  # fmt: skip
+                if encoder == "dinov3_vits16" and bf16:  # what dinov3_attention=auto's eager kernel saves
+                    cases.append(Case(f"ours {encoder} finetune, SDPA attention [{tag}]",
+                                      lambda: our_policy("dinov3_vits16", "finetune", pretrained,
+                                                         dinov3_attention="sdpa"), bf16))  # fmt: skip
             if args.only in (None, "resnet18"):
                 cases.append(Case(f"ours resnet18 scratch +EMA +fused AdamW +NHWC [{tag}]",
                                   lambda: our_policy("resnet18", "scratch", pretrained, use_ema=True,

@@ -23,6 +23,7 @@ RESNET_ENCODERS = ("resnet18",)
 VISION_ENCODERS = (*DINOV3_ARCHITECTURES, *RESNET_ENCODERS)
 ENCODER_REGIMES = ("scratch", "frozen", "finetune")
 DINOV3_POOLINGS = ("cls", "spatial_softmax")
+DINOV3_ATTENTIONS = ("auto", "sdpa", "eager")
 
 # torchvision's ImageNet-1k weights, fetched by torchvision itself (into $TORCH_HOME).
 TORCHVISION_IMAGENET = "torchvision:IMAGENET1K_V1"
@@ -72,6 +73,10 @@ class DiffusionDinov3Config(DiffusionConfig):
             grid), otherwise the crop is resized to this many pixels (a multiple of 16, e.g. 224).
         dinov3_pooling: `cls` (the normalised CLS token, as Diffusion Policy uses ViT features) or
             `spatial_softmax` (patch-token grid -> SpatialSoftmax -> Linear, mirroring the ResNet head).
+        dinov3_attention: ViT only; the attention kernel. `sdpa` is PyTorch's fused scaled_dot_product_attention,
+            `eager` transformers' matmul + softmax. `auto` picks `eager` when the ViT is trained on a CPU under bf16
+            (SDPA's CPU backward is ~1.8x slower there on the ~21-token sequences of 76 px crops) and `sdpa`
+            otherwise (forward-only and fp32 measured on par). Both compute the same attention.
         frozen_feature_cache: with `frozen`, compute the backbone once per dataset frame and crop position and
             reuse it on later steps (see policy/feature_cache.py: a bank of `frozen_cache_crops` crops per frame
             replaces a fresh random crop every step). Evaluation always runs the encoder live.
@@ -108,6 +113,7 @@ class DiffusionDinov3Config(DiffusionConfig):
     finetune_last_n_blocks: int = 0
     encoder_input_size: int | None = None
     dinov3_pooling: str = "cls"
+    dinov3_attention: str = "auto"
     encoder_architecture: str | None = None
     frozen_feature_cache: bool = True
     frozen_cache_crops: int = 4
@@ -137,6 +143,10 @@ class DiffusionDinov3Config(DiffusionConfig):
         if self.dinov3_pooling not in DINOV3_POOLINGS:
             raise _invalid(
                 f"Unknown dinov3_pooling {self.dinov3_pooling!r}. Choose one of: {', '.join(DINOV3_POOLINGS)}."
+            )
+        if self.dinov3_attention not in DINOV3_ATTENTIONS:
+            raise _invalid(
+                f"Unknown dinov3_attention {self.dinov3_attention!r}. Choose one of: {', '.join(DINOV3_ATTENTIONS)}."
             )
         if self.pretrained_backbone_weights is not None:
             raise _invalid(

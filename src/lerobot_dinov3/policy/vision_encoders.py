@@ -63,6 +63,7 @@ class Dinov3Features(nn.Module):
         self.vit.embeddings.mask_token.requires_grad_(False)
         self.input_size = config.encoder_input_size
         self.pooling = config.dinov3_pooling
+        self.attention = config.dinov3_attention
         hidden, patch = vit.config.hidden_size, vit.config.patch_size
         side_h, side_w = (self.input_size, self.input_size) if self.input_size else crop_hw
         self.grid = (side_h // patch, side_w // patch)
@@ -83,11 +84,23 @@ class Dinov3Features(nn.Module):
     def backbone_features(self, x: Tensor) -> Tensor:
         if self.input_size:
             x = F.interpolate(x, size=(self.input_size, self.input_size), mode="bilinear", align_corners=False)
+        attention = self.attention_kernel(x)
+        if self.vit.config._attn_implementation != attention:
+            # transformers looks the kernel up on every forward, so switching is just this assignment.
+            self.vit.config._attn_implementation = attention
         tokens = self.vit(pixel_values=x).last_hidden_state
         if self.head is None:
             return tokens[:, 0]
         patches = tokens[:, self.prefix_tokens :]
         return patches.transpose(1, 2).reshape(x.shape[0], -1, *self.grid)
+
+    def attention_kernel(self, x: Tensor) -> str:
+        if self.attention != "auto":
+            return self.attention
+        # On a CPU under bf16, SDPA's fused backward is the slowest part of a ViT training step at the
+        # study's sequence length (21 tokens); its forward, and everything in fp32, match eager's speed.
+        backward = torch.is_grad_enabled() and any(p.requires_grad for p in self.vit.parameters())
+        return "eager" if backward and x.device.type == "cpu" and _bf16_active(x) else "sdpa"
 
     def head_features(self, features: Tensor) -> Tensor:
         return features if self.head is None else self.head(features)
