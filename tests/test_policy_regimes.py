@@ -214,27 +214,35 @@ def test_resnet_runs_channels_last_only_under_bf16():
     torch.testing.assert_close(nhwc.float(), fp32, rtol=0.1, atol=0.1)
 
 
-def test_dinov3_attention_auto_picks_eager_only_for_cpu_bf16_training(pretrained_dirs):
+def test_dinov3_attention_auto_picks_eager_only_for_cpu_bf16_training(pretrained_dirs, monkeypatch):
     """`dinov3_attention=auto` trains under bf16 with transformers' eager attention (SDPA's CPU backward is
     the slow part there) and uses SDPA everywhere else; both kernels give the same features and gradients."""
     from lerobot_dinov3.policy.vision_encoders import make_camera_encoders
 
+    sdpa_calls = []
+    sdpa = torch.nn.functional.scaled_dot_product_attention
+    monkeypatch.setattr(torch.nn.functional, "scaled_dot_product_attention",
+                        lambda *a, **k: sdpa_calls.append(1) or sdpa(*a, **k))  # fmt: skip
     torch.manual_seed(0)
-    x = torch.rand(2, 3, 84, 84)
+    x = torch.rand(2, 3, 76, 76)
 
     def kernel(features, bf16: bool, grad: bool) -> str:
+        """The kernel the forward really ran: SDPA was called, or not at all."""
+        sdpa_calls.clear()
         with torch.set_grad_enabled(grad), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-            features.backbone_features(x[:, :, :76, :76])
-        return features.vit.config._attn_implementation  # what the forward just ran with
+            features.backbone_features(x)
+        return "sdpa" if sdpa_calls else "eager"
 
-    finetune = make_camera_encoders(make_config(vision_encoder="dinov3_vits16", encoder_regime="finetune",
-                                                pretrained_encoder=str(pretrained_dirs["dinov3_vits16"])), 1, True)[0]  # fmt: skip
+    def encoder(regime: str):
+        config = make_config(vision_encoder="dinov3_vits16", encoder_regime=regime,
+                             pretrained_encoder=str(pretrained_dirs["dinov3_vits16"]))  # fmt: skip
+        return make_camera_encoders(config, 1, True)[0]
+
+    finetune = encoder("finetune")
     assert kernel(finetune.features, bf16=True, grad=True) == "eager"
     assert kernel(finetune.features, bf16=True, grad=False) == "sdpa"
     assert kernel(finetune.features, bf16=False, grad=True) == "sdpa"
-    frozen = make_camera_encoders(make_config(vision_encoder="dinov3_vits16", encoder_regime="frozen",
-                                              pretrained_encoder=str(pretrained_dirs["dinov3_vits16"])), 1, True)[0]  # fmt: skip
-    assert kernel(frozen.features, bf16=True, grad=True) == "sdpa"  # nothing to differentiate
+    assert kernel(encoder("frozen").features, bf16=True, grad=True) == "sdpa"  # nothing to differentiate
     finetune.features.attention = "sdpa"
     assert kernel(finetune.features, bf16=True, grad=True) == "sdpa"
 
@@ -242,7 +250,7 @@ def test_dinov3_attention_auto_picks_eager_only_for_cpu_bf16_training(pretrained
     for attention in ("sdpa", "eager"):
         finetune.zero_grad()
         finetune.features.attention = attention
-        out = finetune.features.backbone_features(x[:, :, :76, :76])
+        out = finetune.features.backbone_features(x)
         out.square().sum().backward()
         outputs[attention] = out.detach()
         grads[attention] = finetune.features.vit.model.layer[0].attention.q_proj.weight.grad.clone()

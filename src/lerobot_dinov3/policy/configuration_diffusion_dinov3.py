@@ -29,6 +29,12 @@ DINOV3_ATTENTIONS = ("auto", "sdpa", "eager")
 TORCHVISION_IMAGENET = "torchvision:IMAGENET1K_V1"
 
 
+def _check_choice(field: str, value: str, choices: tuple[str, ...], example: str | None = None) -> None:
+    if value not in choices:
+        hint = f" (e.g. --policy.{field}={example})" if example else ""
+        raise _invalid(f"Unknown {field} {value!r}. Choose one of: {', '.join(choices)}{hint}.")
+
+
 def _invalid(message: str) -> ValueError:
     """A config error. LeRobot's CLI parser (draccus) replaces a ValueError raised while building the config
     with "Couldn't instantiate class ...", so the actionable message is also logged where the user sees it."""
@@ -74,9 +80,9 @@ class DiffusionDinov3Config(DiffusionConfig):
         dinov3_pooling: `cls` (the normalised CLS token, as Diffusion Policy uses ViT features) or
             `spatial_softmax` (patch-token grid -> SpatialSoftmax -> Linear, mirroring the ResNet head).
         dinov3_attention: ViT only; the attention kernel. `sdpa` is PyTorch's fused scaled_dot_product_attention,
-            `eager` transformers' matmul + softmax. `auto` picks `eager` when the ViT is trained on a CPU under bf16
-            (SDPA's CPU backward is ~1.8x slower there on the ~21-token sequences of 76 px crops) and `sdpa`
-            otherwise (forward-only and fp32 measured on par). Both compute the same attention.
+            `eager` transformers' matmul + softmax. `auto` picks `eager` when the ViT is trained on a CPU under bf16,
+            where SDPA's CPU backward is slow on the ~21-token sequences of 76 px crops (finetune step 5.24 s with
+            SDPA vs 4.12 s, benchmarks/results/train_step.txt), and `sdpa` otherwise. Same attention either way.
         frozen_feature_cache: with `frozen`, compute the backbone once per dataset frame and crop position and
             reuse it on later steps (see policy/feature_cache.py: a bank of `frozen_cache_crops` crops per frame
             replaces a fresh random crop every step). Evaluation always runs the encoder live.
@@ -130,24 +136,10 @@ class DiffusionDinov3Config(DiffusionConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        if self.vision_encoder not in VISION_ENCODERS:
-            raise _invalid(
-                f"Unknown vision_encoder {self.vision_encoder!r}. "
-                f"Choose one of: {', '.join(VISION_ENCODERS)} (e.g. --policy.vision_encoder=dinov3_vits16)."
-            )
-        if self.encoder_regime not in ENCODER_REGIMES:
-            raise _invalid(
-                f"Unknown encoder_regime {self.encoder_regime!r}. "
-                f"Choose one of: {', '.join(ENCODER_REGIMES)} (e.g. --policy.encoder_regime=frozen)."
-            )
-        if self.dinov3_pooling not in DINOV3_POOLINGS:
-            raise _invalid(
-                f"Unknown dinov3_pooling {self.dinov3_pooling!r}. Choose one of: {', '.join(DINOV3_POOLINGS)}."
-            )
-        if self.dinov3_attention not in DINOV3_ATTENTIONS:
-            raise _invalid(
-                f"Unknown dinov3_attention {self.dinov3_attention!r}. Choose one of: {', '.join(DINOV3_ATTENTIONS)}."
-            )
+        _check_choice("vision_encoder", self.vision_encoder, VISION_ENCODERS, example="dinov3_vits16")
+        _check_choice("encoder_regime", self.encoder_regime, ENCODER_REGIMES, example="frozen")
+        _check_choice("dinov3_pooling", self.dinov3_pooling, DINOV3_POOLINGS)
+        _check_choice("dinov3_attention", self.dinov3_attention, DINOV3_ATTENTIONS)
         if self.pretrained_backbone_weights is not None:
             raise _invalid(
                 "pretrained_backbone_weights is LeRobot's torchvision download and is not used by diffusion_dinov3; "

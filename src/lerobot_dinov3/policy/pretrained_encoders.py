@@ -50,7 +50,7 @@ def dinov3_config(architecture: dict):
     from transformers import DINOv3ViTConfig
 
     config = DINOv3ViTConfig(**architecture)
-    # SDPA: the fused attention kernel, also on CPU.
+    # SDPA to start with; Dinov3Features picks the kernel per forward (`dinov3_attention`).
     config._attn_implementation = "sdpa"
     return config
 

@@ -98,7 +98,7 @@ class Dinov3Features(nn.Module):
         if self.attention != "auto":
             return self.attention
         # On a CPU under bf16, SDPA's fused backward is the slowest part of a ViT training step at the
-        # study's sequence length (21 tokens); its forward, and everything in fp32, match eager's speed.
+        # study's sequence length (21 tokens; benchmarks/results/train_step.txt). Elsewhere SDPA stays.
         backward = torch.is_grad_enabled() and any(p.requires_grad for p in self.vit.parameters())
         return "eager" if backward and x.device.type == "cpu" and _bf16_active(x) else "sdpa"
 
