@@ -2,7 +2,8 @@
 
 In one run: the peak of a 2048^3 matmul in fp32 and in bf16 (AMX), then each encoder's forward over one
 robomimic training batch (64 samples x 2 obs steps x 2 cameras = 256 crops of 76x76) without gradients,
-in fp32 and under bf16 autocast, eager and (with --compile) torch.compile'd. FLOPs are counted by
+in fp32 and under bf16 autocast, eager and (with --compile) with the backbone torch.compile'd the way
+`compile_model=true` compiles it. FLOPs are counted by
 torch.utils.flop_counter (matmuls, convolutions and attention; elementwise work is not counted, so the
 fraction of peak is the fraction of the matmul engine the encoder keeps busy).
 
@@ -68,7 +69,9 @@ def main() -> None:
         flops = counter.get_total_flops()
         layouts = (False, True) if name == "resnet18" else (None,)
         for compiled in (False, True) if args.compile else (False,):
-            forward = torch.compile(module.backbone_features) if compiled else module.backbone_features
+            if compiled:  # as compile_model=true compiles it: the backbone module, in place
+                module.pretrained_module.compile()
+            forward = module.backbone_features
             for precision in ("fp32", "bf16"):
                 for nhwc in layouts:
                     if nhwc is not None:

@@ -3,13 +3,14 @@
 For each DINOv3 ViT-S/16 regime, train from the same initial weights on the same real batches (a converted
 robomimic dataset, pre-loaded so data loading plays no part) with
 - plain: fp32, plain AdamW, the frozen backbone re-run on every step (no feature cache);
-- fast: bf16 autocast, fused AdamW, and for `frozen` the per-frame feature cache (our defaults);
+- fast: bf16 autocast, fused AdamW, and for `frozen` the per-frame feature cache (our defaults), and with
+  `--compile` also `compile_model=true` (its s/step then includes the compile time);
 each with 2 seeds (diffusion noise, timesteps and crops), and compare the mean training loss over the
 last quarter of the run. The seed-to-seed spread of the plain path is the noise the fast path is judged
 against. The "pretrained" backbone is randomly initialised (no weights can be downloaded here) and loaded
 through the same `from_pretrained` path as real weights.
 
-    .venv/bin/python benchmarks/loss_parity.py outputs/demo/datasets/lift [--steps 60] [--batch-size 8]
+    .venv/bin/python benchmarks/loss_parity.py outputs/demo/datasets/lift [--steps 60] [--batch-size 8] [--compile]
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ def load_batches(root: Path, meta, config, count: int, batch_size: int) -> list[
     return batches
 
 
-def make_policy(meta, regime: str, pretrained: Path, fast: bool):
+def make_policy(meta, regime: str, pretrained: Path, fast: bool, compile_model: bool = False):
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
     from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
@@ -55,7 +56,7 @@ def make_policy(meta, regime: str, pretrained: Path, fast: bool):
     config = DiffusionDinov3Config(
         input_features=inputs, output_features=outputs, device="cpu", vision_encoder="dinov3_vits16",
         encoder_regime=regime, pretrained_encoder=str(pretrained), use_ema=False,
-        frozen_feature_cache=fast, optimizer_fused=fast,
+        frozen_feature_cache=fast, optimizer_fused=fast, compile_model=fast and compile_model,
     )  # fmt: skip
     policy = DiffusionDinov3Policy(config)
     preprocess, _ = make_diffusion_dinov3_pre_post_processors(config, dataset_stats=meta.stats)
@@ -93,6 +94,7 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=8)
     parser.add_argument("--regimes", nargs="+", default=["frozen", "finetune", "scratch"])
     parser.add_argument("--seeds", type=int, default=2)
+    parser.add_argument("--compile", action="store_true", help="the fast path also sets compile_model=true")
     args = parser.parse_args()
     print("machine:", machine())
     print(f"dataset {args.dataset}, batch {args.batch_size}, {args.steps} steps, {args.seeds} seeds; "
@@ -107,7 +109,7 @@ def main() -> None:
             for fast in (False, True):
                 for seed in range(args.seeds):
                     torch.manual_seed(1234)  # the same initial weights for every run of this regime
-                    policy, preprocess = make_policy(meta, regime, pretrained, fast)
+                    policy, preprocess = make_policy(meta, regime, pretrained, fast, args.compile)
                     losses, per_step = train(policy, preprocess, batches, args.steps, seed, fast)
                     last = losses[-max(2, args.steps // 4) :]
                     tail = statistics.mean(last)

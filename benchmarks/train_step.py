@@ -9,7 +9,9 @@ are comparable even though this shared machine's absolute speed drifts.
 A step is what lerobot-train does: forward, backward, grad-norm clip, optimizer step, zero_grad, and the
 policy's `update()` (our EMA). "identical settings" runs our ResNet-18 configuration exactly like the
 built-in (same optimizer, no EMA, default memory layout); "our options" adds what our defaults turn on
-(EMA, fused AdamW, NHWC convolutions under bf16).
+(EMA, fused AdamW, NHWC convolutions under bf16). The DINOv3 "+compile" cases turn on every option,
+`compile_model=true` included (U-Net and camera backbones torch.compile'd), in each `--compile-modes` mode;
+their compile time is the warm-up step's time, printed separately.
 
     .venv/bin/python benchmarks/train_step.py [--rounds 3] [--only resnet18]
 """
@@ -103,7 +105,8 @@ def save_random_pretrained(root: Path) -> dict[str, Path]:
 
 class Case:
     def __init__(self, name: str, make, bf16: bool = False, fused: bool = False):
-        self.name, self.bf16, self.times = name, bf16, []
+        self.name, self.bf16, self.times, self.first = name, bf16, [], None
+        self.tag = "bf16" if bf16 else "fp32"
         self.policy = make()
         self.policy.train()
         params = self.policy.get_optim_params()
@@ -128,6 +131,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3, help="timed rounds per case (after one warm-up)")
     parser.add_argument("--only", choices=["resnet18", "dinov3_vits16"], help="run one encoder's cases only")
+    parser.add_argument("--compile-modes", nargs="+", default=["reduce-overhead"],
+                        help="torch.compile modes of the all-options DINOv3 bf16 cases (frozen: the first only)")
     args = parser.parse_args()
     torch.manual_seed(0)
     print("machine:", machine())
@@ -147,30 +152,46 @@ def main() -> None:
                 cases.append(Case(f"ours {encoder} frozen, no feature cache [{tag}]",
                                   lambda e=encoder: our_policy(e, "frozen", pretrained, frozen_feature_cache=False),
                                   bf16))  # fmt: skip
-                if encoder == "dinov3_vits16" and bf16:  # what dinov3_attention=auto's eager kernel saves
+                if encoder == "dinov3_vits16" and bf16:
+                    # What dinov3_attention=auto's eager kernel saves.
                     cases.append(Case(f"ours {encoder} finetune, SDPA attention [{tag}]",
                                       lambda: our_policy("dinov3_vits16", "finetune", pretrained,
                                                          dinov3_attention="sdpa"), bf16))  # fmt: skip
+                    # Every option on, compile_model included (issue P1, and P2 under the same options).
+                    compiled = [("finetune", m) for m in args.compile_modes] + [("frozen", args.compile_modes[0])]
+                    for regime, mode in compiled:
+                        cases.append(Case(f"ours {encoder} {regime} +EMA +fused AdamW +compile {mode} [{tag}]",
+                                          lambda r=regime, m=mode: our_policy(
+                                              "dinov3_vits16", r, pretrained, use_ema=True, compile_model=True,
+                                              compile_mode=m), bf16, fused=True))  # fmt: skip
             if args.only in (None, "resnet18"):
                 cases.append(Case(f"ours resnet18 scratch +EMA +fused AdamW +NHWC [{tag}]",
                                   lambda: our_policy("resnet18", "scratch", pretrained, use_ema=True,
                                                      encoder_channels_last=True), bf16, fused=True))  # fmt: skip
         data = batch()
-        for case in cases:  # warm-up (allocator, oneDNN kernel selection)
-            case.step(data)
+        for case in cases:  # warm-up (allocator, oneDNN kernel selection, torch.compile)
+            case.first = case.step(data)
         for _ in range(args.rounds):
             for case in cases:
                 case.times.append(case.step(data))
     medians = {c.name: statistics.median(c.times) for c in cases}
     print(f"\nmedian seconds per training step (batch {BATCH}, {args.rounds} interleaved rounds)")
     for case in cases:
-        # Ratios only where the built-in has the same configuration: our ResNet-18 trained from scratch.
-        base_name = (case.name.replace("ours resnet18 scratch +EMA +fused AdamW +NHWC", "builtin diffusion ResNet-18")
-                     .replace("ours resnet18 scratch", "builtin diffusion ResNet-18"))  # fmt: skip
-        base = medians.get(base_name) if base_name != case.name else None
-        ratio = f"  {medians[case.name] / base:.2f}x built-in" if base else ""
+        ratio = ""
+        if case.name.startswith("ours resnet18 scratch"):  # the built-in's configuration: ResNet-18, scratch
+            ratio = f"  {medians[case.name] / medians[f'builtin diffusion ResNet-18 [{case.tag}]']:.2f}x built-in"
+        elif case.name.startswith("ours dinov3_vits16 finetune") and case.bf16:  # issue P1
+            ratio = f"  {medians[case.name] / medians['ours dinov3_vits16 finetune [fp32]']:.2f}x fp32 finetune"
+        elif case.name.startswith("ours dinov3_vits16 frozen") and case.name.replace("frozen", "finetune") in medians:
+            finetune = medians[case.name.replace("frozen", "finetune")]  # issue P2: the same options, finetuned
+            ratio = f"  {finetune / medians[case.name]:.1f}x faster than finetune"
         spread = f"(min {min(case.times):.3f}, max {max(case.times):.3f})"
-        print(f"  {case.name:<52s} {medians[case.name]:7.3f} s {spread}{ratio}")
+        print(f"  {case.name:<74s} {medians[case.name]:7.3f} s {spread}{ratio}")
+    compiled = [case for case in cases if "+compile" in case.name]
+    if compiled:
+        print("\nfirst step (torch.compile's compile time included)")
+        for case in compiled:
+            print(f"  {case.name:<74s} {case.first:7.1f} s")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@
 Defaults are the DINOv3-Diffusion-Policy study's appendix configuration (Diffusion Policy's CNN recipe with
 the small U-Net), not LeRobot's diffusion defaults. Every parent field keeps its meaning and CLI flag;
 the new fields are `vision_encoder`, `encoder_regime`, `pretrained_encoder`, `encoder_lr_scale`,
-`finetune_last_n_blocks`, `encoder_input_size`, `dinov3_pooling` and the EMA settings.
+`finetune_last_n_blocks`, `encoder_input_size`, `dinov3_pooling` and the EMA settings, and `compile_model`
+also compiles the camera backbones.
 
 This module is imported at the start of every LeRobot script, so it must stay free of torch-heavy imports.
 """
@@ -91,6 +92,9 @@ class DiffusionDinov3Config(DiffusionConfig):
             (channels_last) tensors, oneDNN's fast layout on CPU. No effect in fp32 or on the ViT.
         encoder_architecture: filled in automatically with the pretrained checkpoint's architecture (JSON), so a
             saved policy is rebuilt without contacting the Hub.
+        compile_model (LeRobot's field, wider here): torch.compile the camera backbones as well as the U-Net, in
+            `compile_mode` (see policy/compiled_modules.py). It pays in long runs: the DINOv3-S finetune step
+            under bf16 drops 3.64 -> 2.74 s after a 174 s first step (benchmarks/results/train_step.txt).
         optimizer_fused: use PyTorch's fused AdamW kernel (`--optimizer.type=adamw_fused`); false gives
             LeRobot's plain `adamw`.
         use_ema: keep an exponential moving average of the weights (Diffusion Policy's schedule); the EMA weights

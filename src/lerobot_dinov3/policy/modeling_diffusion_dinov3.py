@@ -18,6 +18,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 from torch import Tensor, nn
 
+from lerobot_dinov3.policy.compiled_modules import compile_diffusion_modules
 from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
 from lerobot_dinov3.policy.ema import EmaCopy
 from lerobot_dinov3.policy.feature_cache import FrozenFeatureCache
@@ -42,8 +43,6 @@ class DiffusionDinov3Model(md.DiffusionModel):
             global_cond_dim += config.env_state_feature.shape[0]
 
         self.unet = md.DiffusionConditionalUnet1d(config, global_cond_dim=global_cond_dim * config.n_obs_steps)
-        if config.compile_model:
-            self.unet = torch.compile(self.unet, mode=config.compile_mode)
 
         self.noise_scheduler = md._make_noise_scheduler(
             config.noise_scheduler_type,
@@ -111,6 +110,10 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
             if config.use_ema
             else None
         )
+        if config.compile_model:  # after the EMA copy exists, so that it is compiled on its own weights
+            compile_diffusion_modules(self.diffusion, config.compile_mode)
+            if self.ema is not None:
+                compile_diffusion_modules(self.ema.model, config.compile_mode)
         self.reset()
 
     # ---- training ------------------------------------------------------------------------------------

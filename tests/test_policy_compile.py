@@ -1,0 +1,98 @@
+"""`compile_model=true`: the U-Net and the camera backbones run torch.compile'd, with unchanged results."""
+
+from __future__ import annotations
+
+import torch
+
+from policy_helpers import make_config, observation, training_batch
+
+
+def _policy(pretrained_dirs, **overrides):
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    torch.manual_seed(0)
+    config = make_config(vision_encoder="dinov3_vits16", pretrained_encoder=str(pretrained_dirs["dinov3_vits16"]),
+                         down_dims=(16, 32), diffusion_step_embed_dim=16, noise_scheduler_type="DDIM",
+                         num_train_timesteps=20, num_inference_steps=2, **overrides)  # fmt: skip
+    return DiffusionDinov3Policy(config)
+
+
+def _compiled(module: torch.nn.Module) -> bool:
+    return module._compiled_call_impl is not None
+
+
+def _loss_and_grads(policy, seed: int):
+    policy.train()
+    torch.manual_seed(seed)  # the same noise and timesteps for both policies
+    loss, _ = policy.forward(training_batch(seed=seed))
+    policy.zero_grad()
+    loss.backward()
+    grads = {name: p.grad.clone() for name, p in policy.named_parameters() if p.grad is not None}
+    return loss.detach(), grads
+
+
+def _actions(policy) -> torch.Tensor:
+    """One DDIM action chunk in eval mode (the EMA copy), from fixed observations and noise."""
+    policy.eval()
+    policy.reset()
+    batch = {k: v.unsqueeze(1).expand(-1, 2, *v.shape[1:]) for k, v in observation().items()}
+    noise = torch.randn(1, 16, 10, generator=torch.Generator().manual_seed(2))
+    return policy.predict_action_chunk(batch, noise=noise)
+
+
+def test_compile_model_compiles_unet_and_backbones_of_both_copies_with_unchanged_results(pretrained_dirs):
+    """Compiled and plain policies from the same weights: equal actions, losses and gradients, before and
+    after two optimizer steps, and the EMA copy's compiled forward runs the averaged weights."""
+    from torch._dynamo.utils import counters
+
+    # One encoder for both cameras: fewer graphs to compile, the same code paths.
+    shared = {"use_separate_rgb_encoder_per_camera": False}
+    plain = _policy(pretrained_dirs, **shared)
+    compiled = _policy(pretrained_dirs, compile_model=True, compile_mode="default", **shared)
+    # In place: parameter names (and so checkpoints) are the same compiled or not.
+    assert compiled.state_dict().keys() == plain.state_dict().keys()
+    for model in (compiled.diffusion, compiled.ema.model):
+        assert _compiled(model.unet)
+        assert all(_compiled(e.features.pretrained_module) for e in model.camera_encoders())
+    assert not any(_compiled(e.features.pretrained_module) for e in plain.diffusion.camera_encoders())
+
+    counters.clear()
+    # Inference first, so that its graphs exist before training changes the weights they must keep reading.
+    torch.testing.assert_close(_actions(compiled), _actions(plain), rtol=1e-4, atol=1e-4)
+    optimizers = {id(p): torch.optim.SGD(p.get_optim_params(), lr=0.1) for p in (plain, compiled)}
+    for seed in (0, 1):
+        loss, grads = _loss_and_grads(compiled, seed)
+        expected_loss, expected_grads = _loss_and_grads(plain, seed)
+        torch.testing.assert_close(loss, expected_loss, rtol=1e-4, atol=1e-5)
+        assert grads.keys() == expected_grads.keys()
+        for name, grad in grads.items():
+            # Inductor reorders fp32 sums: compare each gradient as a whole, not element by element.
+            assert (grad - expected_grads[name]).norm() <= 1e-3 * expected_grads[name].norm() + 1e-8, name
+        for policy in (plain, compiled):
+            _loss_and_grads(policy, seed)  # the same gradients again, this time kept for the optimizer
+            optimizers[id(policy)].step()
+            policy.update()
+    assert counters["stats"]["unique_graphs"] > 0  # dynamo really compiled something
+    # The EMA copy's compiled graphs read its updated weights, not the ones they were compiled with.
+    actions = _actions(compiled)
+    torch.testing.assert_close(actions, _actions(plain), rtol=1e-4, atol=1e-4)
+    assert not torch.allclose(actions, _actions(_policy(pretrained_dirs, **shared)), rtol=1e-3, atol=1e-3)
+
+
+def test_compiled_frozen_backbone_fills_the_feature_cache_with_the_live_features(pretrained_dirs):
+    """The frozen regime's training path: cache misses run the compiled backbone without gradients."""
+    policies = [_policy(pretrained_dirs, encoder_regime="frozen", use_ema=False, crop_is_random=False,
+                        use_separate_rgb_encoder_per_camera=True, **compiled)
+                for compiled in ({}, {"compile_model": True, "compile_mode": "default"})]  # fmt: skip
+    batch = training_batch(batch_size=2)
+    batch["index"] = torch.tensor([3, 9])
+    batch["observation.state_is_pad"] = torch.zeros(2, 2, dtype=torch.bool)
+    batch["observation.images"] = torch.stack([batch[k] for k in sorted(batch) if k.startswith("observation.images.")],
+                                              dim=-4)  # fmt: skip
+    assert _compiled(policies[1].diffusion.camera_encoders()[0].features.pretrained_module)
+    conditioning = []
+    for policy in policies:
+        policy.train()
+        assert policy.diffusion.camera_encoders()[0].feature_cache is not None
+        conditioning.append(policy.diffusion._prepare_global_conditioning(batch))
+    torch.testing.assert_close(conditioning[1], conditioning[0], rtol=2e-3, atol=1e-4)  # the cache holds float16
