@@ -6,8 +6,8 @@ residual adds, autocast's casts) that inductor fuses; benchmarks/results/train_s
 the compile time it costs (paid once per process, at the first step of each new shape and mode).
 
 Modules are compiled in place (`nn.Module.compile`), so parameter names, state dicts and checkpoints are
-the same compiled or not. The EMA copy is compiled separately, after it was copied, so that its forward
-runs its own weights rather than a compiled wrapper of the trained model's.
+the same compiled or not. The EMA copy, which inference runs, is compiled separately: a deep copy does
+not carry a module's compiled forward.
 """
 
 from __future__ import annotations

@@ -110,7 +110,7 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
             if config.use_ema
             else None
         )
-        if config.compile_model:  # after the EMA copy exists, so that it is compiled on its own weights
+        if config.compile_model:  # the EMA copy too: a deep copy does not carry a module's compiled forward
             compile_diffusion_modules(self.diffusion, config.compile_mode)
             if self.ema is not None:
                 compile_diffusion_modules(self.ema.model, config.compile_mode)
