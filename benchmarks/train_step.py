@@ -13,7 +13,7 @@ built-in (same optimizer, no EMA, default memory layout); "our options" adds wha
 `compile_model=true` included (U-Net and camera backbones torch.compile'd), in each `--compile-modes` mode;
 their compile time is the warm-up step's time, printed separately.
 
-    .venv/bin/python benchmarks/train_step.py [--rounds 3] [--only resnet18]
+    .venv/bin/python benchmarks/train_step.py [--rounds 3] [--only resnet18] [--compile-modes reduce-overhead ...]
 """
 
 from __future__ import annotations
