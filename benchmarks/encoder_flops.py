@@ -3,7 +3,7 @@
 In one run: the peak of a 2048^3 matmul in fp32 and in bf16 (AMX), then each encoder's forward over one
 robomimic training batch (64 samples x 2 obs steps x 2 cameras = 256 crops of 76x76) without gradients,
 in fp32 and under bf16 autocast, eager and (with --compile) with the backbone torch.compile'd the way
-`compile_model=true` compiles it. FLOPs are counted by
+`compile_model=true` compiles it, eager and compiled timed in interleaved rounds. FLOPs are counted by
 torch.utils.flop_counter (matmuls, convolutions and attention; elementwise work is not counted, so the
 fraction of peak is the fraction of the matmul engine the encoder keeps busy).
 
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import copy
 import time
 
 import torch
@@ -25,13 +26,21 @@ IMAGES, SIDE = 256, 76
 
 
 def best_seconds(fn, repeats: int) -> float:
-    fn()  # warm-up: oneDNN kernel selection, allocator
-    times = []
+    return best_interleaved([fn], repeats)[0]
+
+
+def best_interleaved(fns, repeats: int) -> list[float]:
+    """Best time of each function over `repeats` rounds that run them in turn, so that this machine's
+    drift hits every function alike."""
+    for fn in fns:
+        fn()  # warm-up: oneDNN kernel selection, allocator, torch.compile
+    times = [[] for _ in fns]
     for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
+        for fn, own in zip(fns, times, strict=True):
+            start = time.perf_counter()
+            fn()
+            own.append(time.perf_counter() - start)
+    return [min(own) for own in times]
 
 
 def matmul_peak(dtype: torch.dtype, repeats: int) -> float:
@@ -54,8 +63,12 @@ def encoders():
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--compile", action="store_true", help="also time torch.compile'd forwards")
+    parser.add_argument("--compile", action="store_true", help="also time the backbones torch.compile'd")
     args = parser.parse_args()
+    import torch._dynamo
+
+    # Each precision x layout x pass is a new graph; past dynamo's default limit (8) it would run eager.
+    torch._dynamo.config.recompile_limit = 64
     torch.manual_seed(0)
     print("machine:", machine())
     peak = {"fp32": matmul_peak(torch.float32, args.repeats), "bf16": matmul_peak(torch.bfloat16, args.repeats)}
@@ -68,20 +81,22 @@ def main() -> None:
             module.backbone_features(images)
         flops = counter.get_total_flops()
         layouts = (False, True) if name == "resnet18" else (None,)
-        for compiled in (False, True) if args.compile else (False,):
-            if compiled:  # as compile_model=true compiles it: the backbone module, in place
-                module.pretrained_module.compile()
-            forward = module.backbone_features
-            for precision in ("fp32", "bf16"):
-                for nhwc in layouts:
+        variants = {"eager": module}
+        if args.compile:  # as compile_model=true compiles it: the backbone module, in place
+            variants["compiled"] = copy.deepcopy(module)
+            variants["compiled"].pretrained_module.compile()
+        for precision in ("fp32", "bf16"):
+            for nhwc in layouts:
+                for variant in variants.values():
                     if nhwc is not None:
-                        module.channels_last = nhwc
-                    passes = [("forward", False)] + ([] if compiled else [("forward+backward", True)])
-                    for label, backward in passes:
-                        seconds = best_seconds(lambda: _run(forward, images, precision, backward), args.repeats)
+                        variant.channels_last = nhwc
+                for label, backward in (("forward", False), ("forward+backward", True)):
+                    runs = [lambda v=v: _run(v.backbone_features, images, precision, backward)
+                            for v in variants.values()]  # fmt: skip
+                    for kind, seconds in zip(variants, best_interleaved(runs, args.repeats), strict=True):
                         work = flops * (3 if backward else 1)  # backward ~ 2x the forward's matmuls
                         layout = "" if nhwc is None else (" NHWC" if nhwc else " NCHW")
-                        print(f"  {name:14s} {'compiled' if compiled else 'eager':8s} {precision}{layout:5s} "
+                        print(f"  {name:14s} {kind:8s} {precision}{layout:5s} "
                               f"{label:16s} {seconds * 1e3:7.0f} ms  {work / seconds / 1e9:6.0f} GFLOP/s = "
                               f"{100 * work / seconds / peak[precision]:3.0f}% of the {precision} peak",
                               flush=True)  # fmt: skip
