@@ -23,6 +23,15 @@ def make_config(**overrides):
     return DiffusionDinov3Config(**settings)
 
 
+def pretrained_policy(encoder: str, regime: str, pretrained_dirs, **overrides):
+    """A `diffusion_dinov3` policy whose frozen/finetune encoder loads the conftest's saved tiny weights."""
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    config = make_config(vision_encoder=encoder, encoder_regime=regime,
+                         pretrained_encoder=str(pretrained_dirs[encoder]), **overrides)  # fmt: skip
+    return DiffusionDinov3Policy(config)
+
+
 def training_batch(batch_size: int = 3, seed: int = 0) -> dict[str, torch.Tensor]:
     g = torch.Generator().manual_seed(seed)
     batch = {key: torch.randn(batch_size, 2, 3, 84, 84, generator=g) for key in CAMERAS}

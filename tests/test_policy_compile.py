@@ -4,17 +4,15 @@ from __future__ import annotations
 
 import torch
 
-from policy_helpers import make_config, observation, training_batch
+from policy_helpers import observation, pretrained_policy, training_batch
 
 
-def _policy(pretrained_dirs, **overrides):
-    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
-
+def _policy(pretrained_dirs, encoder_regime: str = "finetune", **overrides):
+    """A tiny DINOv3 policy (2-level U-Net, 2 DDIM steps) with seeded heads: equal weights every call."""
     torch.manual_seed(0)
-    config = make_config(vision_encoder="dinov3_vits16", pretrained_encoder=str(pretrained_dirs["dinov3_vits16"]),
-                         down_dims=(16, 32), diffusion_step_embed_dim=16, noise_scheduler_type="DDIM",
-                         num_train_timesteps=20, num_inference_steps=2, **overrides)  # fmt: skip
-    return DiffusionDinov3Policy(config)
+    return pretrained_policy("dinov3_vits16", encoder_regime, pretrained_dirs, down_dims=(16, 32),
+                             diffusion_step_embed_dim=16, noise_scheduler_type="DDIM", num_train_timesteps=20,
+                             num_inference_steps=2, **overrides)  # fmt: skip
 
 
 def _compiled(module: torch.nn.Module) -> bool:

@@ -5,17 +5,9 @@ from __future__ import annotations
 import pytest
 import torch
 
-from policy_helpers import make_config, train_steps
+from policy_helpers import make_config, pretrained_policy, train_steps
 
 ENCODERS = ("dinov3_vits16", "resnet18")
-
-
-def _policy(encoder, regime, pretrained_dirs, **overrides):
-    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
-
-    config = make_config(vision_encoder=encoder, encoder_regime=regime,
-                         pretrained_encoder=str(pretrained_dirs[encoder]), **overrides)  # fmt: skip
-    return DiffusionDinov3Policy(config)
 
 
 def _backbone_state(policy) -> dict[str, torch.Tensor]:
@@ -34,7 +26,7 @@ def _saved_dinov3(path) -> dict[str, torch.Tensor]:
 
 @pytest.mark.parametrize("encoder", ENCODERS)
 def test_frozen_weights_stay_bit_identical_and_out_of_the_optimizer(encoder, pretrained_dirs):
-    policy = _policy(encoder, "frozen", pretrained_dirs)
+    policy = pretrained_policy(encoder, "frozen", pretrained_dirs)
     before = _backbone_state(policy)
     train_steps(policy, steps=2)
     after = _backbone_state(policy)
@@ -49,7 +41,7 @@ def test_frozen_weights_stay_bit_identical_and_out_of_the_optimizer(encoder, pre
 
 
 def test_frozen_weights_are_the_pretrained_ones(pretrained_dirs):
-    policy = _policy("dinov3_vits16", "frozen", pretrained_dirs)
+    policy = pretrained_policy("dinov3_vits16", "frozen", pretrained_dirs)
     saved = _saved_dinov3(pretrained_dirs["dinov3_vits16"])
     vit = policy.diffusion.camera_encoders()[0].features.vit.state_dict()
     assert saved.keys() == vit.keys()
@@ -60,7 +52,7 @@ def test_frozen_resnet_convolutions_are_the_pretrained_ones(pretrained_dirs):
     from safetensors.torch import load_file
 
     saved = load_file(pretrained_dirs["resnet18"] / "model.safetensors")
-    encoder = _policy("resnet18", "frozen", pretrained_dirs).diffusion.camera_encoders()[1]
+    encoder = pretrained_policy("resnet18", "frozen", pretrained_dirs).diffusion.camera_encoders()[1]
     trunk = encoder.features.pretrained_module
     assert torch.equal(trunk[0].weight, saved["conv1.weight"])
     assert torch.equal(trunk[7][1].conv2.weight, saved["layer4.1.conv2.weight"])
@@ -70,7 +62,7 @@ def test_frozen_resnet_convolutions_are_the_pretrained_ones(pretrained_dirs):
 
 @pytest.mark.parametrize("encoder", ENCODERS)
 def test_finetune_changes_pretrained_weights_at_the_scaled_lr(encoder, pretrained_dirs):
-    policy = _policy(encoder, "finetune", pretrained_dirs, encoder_lr_scale=0.1)
+    policy = pretrained_policy(encoder, "finetune", pretrained_dirs, encoder_lr_scale=0.1)
     before = _backbone_state(policy)
     groups = policy.get_optim_params()
     assert [g.get("lr") for g in groups] == [None, pytest.approx(1e-5)]
@@ -88,7 +80,7 @@ def test_finetune_changes_pretrained_weights_at_the_scaled_lr(encoder, pretraine
 def test_trainable_parameter_counts_match_each_regime(encoder, pretrained_dirs):
     counts = {}
     for regime in ("scratch", "frozen", "finetune"):
-        policy = _policy(encoder, regime, pretrained_dirs)
+        policy = pretrained_policy(encoder, regime, pretrained_dirs)
         trainable = sum(p.numel() for g in policy.get_optim_params() for p in g["params"])
         backbone = sum(
             p.numel() for enc in policy.diffusion.camera_encoders() for p in enc.features.pretrained_module.parameters()
@@ -120,7 +112,7 @@ def test_scratch_never_reads_pretrained_weights(tmp_path):
 
 
 def test_finetune_last_n_blocks_trains_only_those_blocks(pretrained_dirs):
-    policy = _policy("dinov3_vits16", "finetune", pretrained_dirs, finetune_last_n_blocks=1)
+    policy = pretrained_policy("dinov3_vits16", "finetune", pretrained_dirs, finetune_last_n_blocks=1)
     vit = policy.diffusion.camera_encoders()[0].features.vit
     trainable = {n for n, p in vit.named_parameters() if p.requires_grad}
     assert trainable and all(n.startswith(("model.layer.2.", "norm.")) for n in trainable)
@@ -130,9 +122,9 @@ def test_finetune_last_n_blocks_trains_only_those_blocks(pretrained_dirs):
 
 
 def test_native_and_resized_vit_inputs(pretrained_dirs):
-    native = _policy("dinov3_vits16", "frozen", pretrained_dirs, dinov3_pooling="spatial_softmax")
+    native = pretrained_policy("dinov3_vits16", "frozen", pretrained_dirs, dinov3_pooling="spatial_softmax")
     assert native.diffusion.camera_encoders()[0].features.grid == (4, 4)  # 76 px crop -> 4x4 patches
-    resized = _policy("dinov3_vits16", "frozen", pretrained_dirs, encoder_input_size=96)
+    resized = pretrained_policy("dinov3_vits16", "frozen", pretrained_dirs, encoder_input_size=96)
     assert resized.diffusion.camera_encoders()[0].features.grid == (6, 6)
     for policy in (native, resized):
         train_steps(policy, steps=1)
@@ -164,7 +156,7 @@ def test_frame_keys_follow_lerobot_padding():
 def test_frozen_cache_matches_the_live_encoder_and_computes_each_frame_once(encoder, pretrained_dirs):
     from policy_helpers import training_batch
 
-    policy = _policy(encoder, "frozen", pretrained_dirs, crop_is_random=False, frozen_cache_crops=1)
+    policy = pretrained_policy(encoder, "frozen", pretrained_dirs, crop_is_random=False, frozen_cache_crops=1)
     model = policy.diffusion
     batch = training_batch(batch_size=4)
     batch["index"] = torch.tensor([5, 6, 7, 40])
