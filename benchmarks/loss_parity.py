@@ -101,6 +101,7 @@ def main() -> None:
           f"loss = mean over the last {args.steps // 4} steps")  # fmt: skip
     meta = LeRobotDatasetMetadata("bench/data", root=args.dataset)
     with tempfile.TemporaryDirectory() as tmp:
+        torch.manual_seed(0)  # the same random "pretrained" DINOv3 in every run, so absolute losses repeat
         pretrained = save_random_pretrained(Path(tmp))["dinov3_vits16"]
         # Every regime reads the same frames: the observation / action windows do not depend on the regime.
         batches = load_batches(args.dataset, meta, DiffusionDinov3Config(), 32, args.batch_size)
