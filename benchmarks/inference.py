@@ -4,7 +4,10 @@ One chunk = encode both cameras for 2 observation steps + the full denoising loo
 executed actions, i.e. what `select_action` costs once every `n_action_steps` env steps. Same U-Net
 settings for both policies (the study's down_dims 128/256/512), robomimic shapes, random weights.
 
-    .venv/bin/python benchmarks/inference.py [--repeats 20]
+    .venv/bin/python benchmarks/inference.py [--repeats 20] [--compile]
+
+`--compile` adds both DDIM-10 cases with `compile_model=true` (the EMA copy's U-Net and backbones
+compiled; the two warm-up rounds pay the compile), to show what torch.compile does at batch 1.
 """
 
 from __future__ import annotations
@@ -89,6 +92,7 @@ def weight_floor(policy, steps: int) -> tuple[float, float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--compile", action="store_true", help="add compile_model=true DDIM-10 cases")
     args = parser.parse_args()
     torch.manual_seed(0)
     print("machine:", machine())
@@ -99,6 +103,10 @@ def main() -> None:
         "ours ResNet-18, DDIM-10": ours("resnet18", noise_scheduler_type="DDIM", num_inference_steps=10),
         "ours DINOv3 ViT-S/16, DDIM-10": ours("dinov3_vits16", noise_scheduler_type="DDIM", num_inference_steps=10),
     }
+    if args.compile:
+        for label, encoder in (("ResNet-18", "resnet18"), ("DINOv3 ViT-S/16", "dinov3_vits16")):
+            cases[f"ours {label}, DDIM-10, compile_model"] = ours(
+                encoder, noise_scheduler_type="DDIM", num_inference_steps=10, compile_model=True)
     results = {name: statistics.median(t) for name, t in interleaved_latencies(cases, args.repeats).items()}
     reference = results["builtin diffusion ResNet-18, DDPM-100 (its default)"]
     print(f"\nmedian latency of one 8-action chunk at batch 1 ({args.repeats} interleaved rounds)")
