@@ -7,7 +7,12 @@ in fp32 and under bf16 autocast, eager and (with --compile) with the backbone to
 torch.utils.flop_counter (matmuls, convolutions and attention; elementwise work is not counted, so the
 fraction of peak is the fraction of the matmul engine the encoder keeps busy).
 
-    .venv/bin/python benchmarks/encoder_flops.py [--repeats 5] [--compile]
+`--frozen-compile` instead compiles the backbone the way compile_model compiles a *frozen* one (with
+inductor's freezing: weights folded in as pre-packed constants) and times the forward only. One compiled
+variant per process: dynamo keys its graphs on the forward's code, so two differently compiled copies of
+the same module in one process could share a graph.
+
+    .venv/bin/python benchmarks/encoder_flops.py [--repeats 5] [--compile | --frozen-compile]
 """
 
 from __future__ import annotations
@@ -21,6 +26,8 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from train_step import features, machine
+
+from lerobot_dinov3.policy.compiled_modules import frozen_weights_compilation
 
 IMAGES, SIDE = 256, 76
 
@@ -63,7 +70,11 @@ def encoders():
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--compile", action="store_true", help="also time the backbones torch.compile'd")
+    compiled = parser.add_mutually_exclusive_group()
+    compiled.add_argument("--compile", action="store_true", help="also time the backbones torch.compile'd")
+    compiled.add_argument("--frozen-compile", action="store_true",
+                          help="also time them compiled as compile_model compiles a frozen backbone (inductor "
+                               "freezing; forward only, since a frozen backbone never runs backward)")  # fmt: skip
     args = parser.parse_args()
     import torch._dynamo
 
@@ -82,7 +93,7 @@ def main() -> None:
         flops = counter.get_total_flops()
         layouts = (False, True) if name == "resnet18" else (None,)
         variants = {"eager": module}
-        if args.compile:  # as compile_model=true compiles it: the backbone module, in place
+        if args.compile or args.frozen_compile:  # as compile_model=true compiles it: the backbone, in place
             variants["compiled"] = copy.deepcopy(module)
             variants["compiled"].pretrained_module.compile()
         for precision in ("fp32", "bf16"):
@@ -90,9 +101,11 @@ def main() -> None:
                 for variant in variants.values():
                     if nhwc is not None:
                         variant.channels_last = nhwc
-                for label, backward in (("forward", False), ("forward+backward", True)):
-                    runs = [lambda v=v: _run(v.backbone_features, images, precision, backward)
-                            for v in variants.values()]  # fmt: skip
+                passes = (("forward", False),) if args.frozen_compile else (("forward", False), ("forward+backward", True))
+                for label, backward in passes:
+                    runs = [lambda v=v, k=k: _run(v.backbone_features, images, precision, backward,
+                                                  frozen=args.frozen_compile and k == "compiled")
+                            for k, v in variants.items()]  # fmt: skip
                     for kind, seconds in zip(variants, best_interleaved(runs, args.repeats), strict=True):
                         work = flops * (3 if backward else 1)  # backward ~ 2x the forward's matmuls
                         layout = "" if nhwc is None else (" NHWC" if nhwc else " NCHW")
@@ -103,10 +116,11 @@ def main() -> None:
         print(f"  ({name}: {flops / IMAGES / 1e9:.2f} GFLOP/image forward)")
 
 
-def _run(forward, images: torch.Tensor, precision: str, backward: bool) -> None:
+def _run(forward, images: torch.Tensor, precision: str, backward: bool, frozen: bool = False) -> None:
     autocast = torch.autocast("cpu", dtype=torch.bfloat16) if precision == "bf16" else contextlib.nullcontext()
     if not backward:
-        with torch.no_grad(), autocast:
+        # frozen: as CameraEncoder calls a compiled frozen backbone
+        with torch.no_grad(), autocast, frozen_weights_compilation() if frozen else contextlib.nullcontext():
             forward(images)
         return
     with autocast:

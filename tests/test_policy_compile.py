@@ -94,3 +94,25 @@ def test_compiled_frozen_backbone_fills_the_feature_cache_with_the_live_features
         assert policy.diffusion.camera_encoders()[0].feature_cache is not None
         conditioning.append(policy.diffusion._prepare_global_conditioning(batch))
     torch.testing.assert_close(conditioning[1], conditioning[0], rtol=2e-3, atol=1e-4)  # the cache holds float16
+
+    # Evaluation runs the compiled frozen backbone live, with the plain policy's actions.
+    torch.testing.assert_close(_actions(policies[1]), _actions(policies[0]), rtol=1e-4, atol=1e-4)
+
+    # A compiled frozen backbone is traced with inductor's freezing: its weights are folded into the graph
+    # as constants (here: cast to bf16 once, at compile time), so a weight changed behind its back after the
+    # first call is not seen, while the plain one sees it. That is right only because frozen weights never
+    # change, which is why nothing else is compiled this way (the test above shows the rest re-read theirs).
+    encoders = [policy.diffusion.camera_encoders()[0] for policy in policies]
+    assert encoders[1].compiled and not encoders[0].compiled
+    images = torch.rand(2, 3, 32, 32, generator=torch.Generator().manual_seed(3))
+    outputs = []
+    for encoder in encoders:
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            before = encoder._frozen_backbone(images)
+            with torch.no_grad():
+                encoder.features.pretrained_module.embeddings.patch_embeddings.weight.mul_(2.0)
+            outputs.append((before.float(), encoder._frozen_backbone(images).float()))
+    (plain_before, plain_after), (compiled_before, compiled_after) = outputs
+    torch.testing.assert_close(compiled_before, plain_before, rtol=3e-2, atol=3e-2)  # bf16
+    assert not torch.allclose(plain_after, plain_before, rtol=1e-2, atol=1e-2)
+    torch.testing.assert_close(compiled_after, compiled_before)

@@ -8,6 +8,7 @@ encoder (`DiffusionRgbEncoder`: trunk -> SpatialSoftmax -> Linear). The regime d
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 
@@ -16,6 +17,7 @@ import torch.nn.functional as F  # noqa: N812
 from lerobot.policies.diffusion import modeling_diffusion as md
 from torch import Tensor, nn
 
+from lerobot_dinov3.policy.compiled_modules import frozen_weights_compilation
 from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
 from lerobot_dinov3.policy.dinov3_architectures import DINOV3_ARCHITECTURES
 from lerobot_dinov3.policy.feature_cache import FrozenFeatureCache
@@ -159,6 +161,7 @@ class CameraEncoder(nn.Module):
         self.features = features
         self.feature_dim = features.feature_dim
         self.frozen = config.encoder_regime == "frozen"
+        self.compiled = False  # set by compile_diffusion_modules
         # A plain attribute, not a submodule: cached features are training-time state, never saved.
         self.feature_cache = (
             FrozenFeatureCache(_crop_hw(config), config.frozen_cache_crops, config.crop_is_random)
@@ -188,18 +191,19 @@ class CameraEncoder(nn.Module):
     def cached_forward(self, frame_keys: Tensor, images: Tensor) -> Tensor:
         """Training with a frozen backbone: (B, S) dataset frame keys and their (B, S, C, H, W) images ->
         (B, S, feature_dim), the backbone output read from the cache and only the head computed."""
-        backbone = self.feature_cache.lookup(frame_keys, images, self.features.backbone_features)
+        backbone = self.feature_cache.lookup(frame_keys, images, self._frozen_backbone)
         return self.features.head_features(backbone.flatten(0, 1)).reshape(*frame_keys.shape, -1)
 
     def forward(self, x: Tensor) -> Tensor:
         if self.crop is not None:
             x = self.crop(x)
-        if self.frozen:
-            with torch.no_grad():
-                backbone = self.features.backbone_features(x)
-        else:
-            backbone = self.features.backbone_features(x)
+        backbone = self._frozen_backbone(x) if self.frozen else self.features.backbone_features(x)
         return self.features.head_features(backbone)
+
+    def _frozen_backbone(self, x: Tensor) -> Tensor:
+        freezing = frozen_weights_compilation() if self.compiled else contextlib.nullcontext()
+        with torch.no_grad(), freezing:
+            return self.features.backbone_features(x)
 
 
 def _crop_hw(config: DiffusionDinov3Config) -> tuple[int, int]:
