@@ -101,8 +101,8 @@ def main() -> None:
                 for variant in variants.values():
                     if nhwc is not None:
                         variant.channels_last = nhwc
-                passes = (("forward", False),) if args.frozen_compile else (("forward", False), ("forward+backward", True))
-                for label, backward in passes:
+                passes = (("forward", False), ("forward+backward", True))
+                for label, backward in passes[:1] if args.frozen_compile else passes:
                     runs = [lambda v=v, k=k: _run(v.backbone_features, images, precision, backward,
                                                   frozen=args.frozen_compile and k == "compiled")
                             for k, v in variants.items()]  # fmt: skip

@@ -55,7 +55,8 @@ def generate_concurrently(jobs: dict[str, list[str]], logs: Path, timeout: int =
 def generated(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("generated")
     files = {task: out / f"{task}.hdf5" for task in ROBOMIMIC_TASKS} | {"pusht": out / "pusht.zarr"}
-    jobs = {task: ["robomimic", "--task", task, "--num-demos", "2", "--out", str(files[task])] for task in ROBOMIMIC_TASKS}
+    jobs = {task: ["robomimic", "--task", task, "--num-demos", "2", "--out", str(files[task])]
+            for task in ROBOMIMIC_TASKS}  # fmt: skip
     jobs["pusht"] = ["pusht", "--num-demos", "2", "--out", str(files["pusht"])]
     for name, stdout in generate_concurrently(jobs, out).items():
         # Attempts 0 and 1 of seed 0 both succeed: fixed seeds on which each expert must work.
