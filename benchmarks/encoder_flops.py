@@ -103,9 +103,10 @@ def main() -> None:
                         variant.channels_last = nhwc
                 passes = (("forward", False), ("forward+backward", True))
                 for label, backward in passes[:1] if args.frozen_compile else passes:
-                    runs = [lambda v=v, k=k: _run(v.backbone_features, images, precision, backward,
-                                                  frozen=args.frozen_compile and k == "compiled")
-                            for k, v in variants.items()]  # fmt: skip
+                    # frozen: both variants run under the freezing patch, as a frozen backbone does; it only
+                    # changes what dynamo traces, so the eager one is unaffected.
+                    runs = [lambda v=v: _run(v.backbone_features, images, precision, backward, args.frozen_compile)
+                            for v in variants.values()]  # fmt: skip
                     for kind, seconds in zip(variants, best_interleaved(runs, args.repeats), strict=True):
                         work = flops * (3 if backward else 1)  # backward ~ 2x the forward's matmuls
                         layout = "" if nhwc is None else (" NHWC" if nhwc else " NCHW")

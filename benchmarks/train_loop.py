@@ -89,7 +89,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         pretrained = save_random_pretrained(Path(tmp))["dinov3_vits16"]
         for name, (options, workers, later_epochs) in CASES.items():
-            epoch = frames // args.batch_size + 1  # steps per epoch, the short last batch included
+            epoch = -(-frames // args.batch_size)  # steps per epoch, a short last batch included
             steps, skip = (3 * epoch, epoch + 1) if later_epochs else (args.steps, args.warmup)
             rows, wall = train(args.dataset, pretrained, Path(tmp) / re.sub(r"\W+", "_", name), options, workers,
                                steps, args.batch_size)  # fmt: skip

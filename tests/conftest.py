@@ -7,6 +7,8 @@ directory and loaded back through the same `from_pretrained` path a Hub id takes
 from __future__ import annotations
 
 import os
+import subprocess
+import time
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +39,30 @@ def subprocess_env(**extra: str) -> dict[str, str]:
     env.update(HF_HUB_OFFLINE="1", TOKENIZERS_PARALLELISM="false", WANDB_MODE="disabled", PYTHONUNBUFFERED="1")
     env.update(extra)
     return env
+
+
+def run_concurrently(commands: dict[str, list[str]], logs: Path, timeout: float, **popen) -> dict[str, tuple[int, str]]:
+    """Start every command at once, each writing stdout and stderr to `logs/<name>.log`, and wait for all
+    within one shared deadline (a command still running then is killed). Returns name -> (returncode, log).
+    Console scripts spend much of their time importing and building simulators, so on 2 cores several
+    together finish well before the same ones in a row."""
+    procs = {}
+    try:
+        for name, cmd in commands.items():
+            with open(logs / f"{name}.log", "w") as log:  # the child keeps its own descriptor
+                procs[name] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=subprocess_env(), **popen)
+        deadline = time.monotonic() + timeout
+        for proc in procs.values():
+            try:
+                proc.wait(timeout=max(1.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    return {name: (proc.returncode, (logs / f"{name}.log").read_text()) for name, proc in procs.items()}
 
 
 @pytest.fixture(scope="session")

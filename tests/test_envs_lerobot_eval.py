@@ -11,13 +11,11 @@ building simulators.
 from __future__ import annotations
 
 import json
-import subprocess
-import time
 from pathlib import Path
 
 import pytest
 
-from conftest import lerobot_script, subprocess_env
+from conftest import lerobot_script, run_concurrently
 from tiny_policy import save_tiny_policy
 
 pytestmark = pytest.mark.slow
@@ -48,42 +46,23 @@ def _policy_dirs(root: Path) -> dict[str, Path]:
 def eval_runs(tmp_path_factory):
     root = tmp_path_factory.mktemp("lerobot_eval")
     policies = _policy_dirs(root)
-    procs = {}
+    commands = {}
     for name, run in RUNS.items():
-        out = root / name
         args = [lerobot_script("lerobot-eval"), f"--env.type={run['env']}", f"--env.episode_length={EPISODE_LENGTH}"]
         if run["env"] == "robomimic":
             args += [f"--policy.path={policies[run['action_space']]}", f"--env.task={','.join(ROBOMIMIC_TASKS)}",
                      f"--env.action_space={run['action_space']}"]  # fmt: skip
         else:
             args += [f"--policy.path={policies['pusht']}"]
-        args += [
+        commands[name] = args + [
             "--policy.device=cpu",
             "--eval.n_episodes=2",
             f"--eval.batch_size={run['batch_size']}",
             f"--eval.use_async_envs={str(run['use_async']).lower()}",
-            f"--output_dir={out}",
+            f"--output_dir={root / name}",
         ]
-        log = open(root / f"{name}.log", "w")  # noqa: SIM115 - closed below
-        proc = subprocess.Popen(args, cwd=root, env=subprocess_env(), stdout=log, stderr=subprocess.STDOUT)
-        procs[name] = (proc, log, out)
-    deadline = time.monotonic() + TIMEOUT_S
-    results = {}
-    try:
-        for name, (proc, log, out) in procs.items():
-            try:
-                proc.wait(timeout=max(1.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
-            log.close()
-            results[name] = (proc.returncode, (root / f"{name}.log").read_text(), out)
-    finally:
-        for proc, log, _ in procs.values():
-            if proc.poll() is None:
-                proc.kill()
-            log.close()
-    return results
+    finished = run_concurrently(commands, root, TIMEOUT_S, cwd=root)
+    return {name: (returncode, log, root / name) for name, (returncode, log) in finished.items()}
 
 
 def _check(result, suites: list[str]):

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import zarr
 
-from conftest import lerobot_script, subprocess_env
+from conftest import lerobot_script, run_concurrently, subprocess_env
 from lerobot_dinov3.envs import features as F
 
 ROBOMIMIC_TASKS = ("lift", "can", "square")
@@ -28,29 +28,6 @@ LOWDIM = {
 }  # fmt: skip
 
 
-def generate_concurrently(jobs: dict[str, list[str]], logs: Path, timeout: int = 300) -> dict[str, str]:
-    """Run one `lerobot-dinov3 generate` per job at once and return each one's stdout. Each process spends
-    much of its time importing and building its simulator, so on 2 cores four together finish well
-    before four in a row."""
-    procs = {}
-    for name, args in jobs.items():
-        cmd = [lerobot_script("lerobot-dinov3"), "generate", *args, "--no-progress"]
-        out, err = open(logs / f"{name}.out", "w+"), open(logs / f"{name}.err", "w+")  # noqa: SIM115 - closed below
-        procs[name] = (subprocess.Popen(cmd, stdout=out, stderr=err, text=True, env=subprocess_env()), out, err)
-    stdouts = {}
-    try:
-        for name, (proc, out, err) in procs.items():
-            proc.wait(timeout=timeout)
-            out.seek(0), err.seek(0)
-            stdouts[name] = out.read()
-            assert proc.returncode == 0, f"{name}: {err.read()[-3000:]}"
-    finally:
-        for proc, out, err in procs.values():
-            proc.kill()
-            out.close(), err.close()
-    return stdouts
-
-
 @pytest.fixture(scope="session")
 def generated(tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("generated")
@@ -58,9 +35,12 @@ def generated(tmp_path_factory) -> dict[str, Path]:
     jobs = {task: ["robomimic", "--task", task, "--num-demos", "2", "--out", str(files[task])]
             for task in ROBOMIMIC_TASKS}  # fmt: skip
     jobs["pusht"] = ["pusht", "--num-demos", "2", "--out", str(files["pusht"])]
-    for name, stdout in generate_concurrently(jobs, out).items():
+    script = lerobot_script("lerobot-dinov3")
+    commands = {name: [script, "generate", *args, "--no-progress"] for name, args in jobs.items()}
+    for name, (returncode, log) in run_concurrently(commands, out, timeout=300).items():
+        assert returncode == 0, f"{name}: {log[-3000:]}"
         # Attempts 0 and 1 of seed 0 both succeed: fixed seeds on which each expert must work.
-        assert "kept 2 of 2 attempted" in stdout, f"{name}: {stdout}"
+        assert "kept 2 of 2 attempted" in log, f"{name}: {log[-3000:]}"
     return files
 
 

@@ -161,7 +161,9 @@ class CameraEncoder(nn.Module):
         self.features = features
         self.feature_dim = features.feature_dim
         self.frozen = config.encoder_regime == "frozen"
-        self.compiled = False  # set by compile_diffusion_modules
+        # Set by compile_diffusion_modules. Only then does a frozen backbone run under inductor's freezing
+        # patch: importing inductor's config costs ~1.4 s that an eager policy should not pay.
+        self.compiled = False
         # A plain attribute, not a submodule: cached features are training-time state, never saved.
         self.feature_cache = (
             FrozenFeatureCache(_crop_hw(config), config.frozen_cache_crops, config.crop_is_random)
