@@ -10,7 +10,8 @@ compile, oneDNN kernel selection, worker start-up) are left out; only full batch
 short last batch would compile a second graph.
 
 Cases: plain fp32 (no autocast, no compile, LeRobot's AdamW, no EMA; the naive step of issue P1),
-and every option on (use_amp, compile_model, fused AdamW, EMA) with `--num_workers` 0 and 2. Random
+and every option on (bf16, compile_model, fused AdamW, EMA) with `--num_workers` 0 and 2: a benchmark for
+CPUs with native bf16 (on others bf16 is emulated, see precision_auto.py). Random
 DINOv3-S weights are saved and loaded through `--policy.pretrained_encoder`, as real ones would be.
 
     .venv/bin/python benchmarks/train_loop.py outputs/demo/datasets/lift [--steps 10 --warmup 3]  (~10 min)
@@ -31,14 +32,14 @@ from pathlib import Path
 
 from train_step import machine, save_random_pretrained
 
-PLAIN = ["--policy.encoder_regime=finetune", "--policy.use_amp=false", "--policy.compile_model=false",
+PLAIN = ["--policy.encoder_regime=finetune", "--policy.precision=fp32", "--policy.compile_model=false",
          "--policy.optimizer_fused=false", "--policy.use_ema=false"]  # fmt: skip
-EVERY_OPTION = ["--policy.encoder_regime=finetune", "--policy.use_amp=true", "--policy.compile_model=true",
+EVERY_OPTION = ["--policy.encoder_regime=finetune", "--policy.precision=bf16", "--policy.compile_model=true",
                 "--policy.optimizer_fused=true", "--policy.use_ema=true"]  # fmt: skip
 # Frozen: the feature cache is filled during the first epoch, so only later epochs are timed. No bf16 and
 # no compile there: they buy the small U-Net nothing (train_step.txt), and compile would recompile for the
 # short last batch of every epoch before its graph goes dynamic.
-FROZEN = ["--policy.encoder_regime=frozen", "--policy.use_amp=false", "--policy.compile_model=false",
+FROZEN = ["--policy.encoder_regime=frozen", "--policy.precision=fp32", "--policy.compile_model=false",
           "--policy.optimizer_fused=true", "--policy.use_ema=true"]  # fmt: skip
 # (options, num_workers, timed from the second epoch?) in run order; plain fp32 runs first and last, so
 # the machine's drift over the ~12 minutes shows and the baseline is their mean.
@@ -53,8 +54,8 @@ STEP_LOG = re.compile(r"\bstep:(\d+)\b.*?\bupdt_s:([\d.]+).*?\bdata_s:([\d.]+)")
 
 
 def train(dataset: Path, pretrained: Path, out: Path, options: list[str], workers: int, steps: int,
-          batch_size: int) -> tuple[list[tuple[int, float, float]], float]:  # fmt: skip
-    """Run lerobot-train; return (step, updt_s, data_s) per logged step and the wall time."""
+          batch_size: int) -> tuple[list[tuple[int, float, float]], float, str]:  # fmt: skip
+    """Run lerobot-train; return (step, updt_s, data_s) per logged step, the wall time and the log."""
     script = Path(sys.executable).with_name("lerobot-train")
     cmd = [str(script), "--policy.type=diffusion_dinov3",
            f"--policy.pretrained_encoder={pretrained}", "--policy.push_to_hub=false", "--policy.device=cpu",
@@ -67,8 +68,9 @@ def train(dataset: Path, pretrained: Path, out: Path, options: list[str], worker
     wall = time.perf_counter() - start
     if result.returncode != 0:
         raise SystemExit(f"lerobot-train failed ({' '.join(options)}):\n{result.stderr[-3000:]}")
-    rows = [(int(s), float(u), float(d)) for s, u, d in STEP_LOG.findall(result.stdout + result.stderr)]
-    return rows, wall
+    log = result.stdout + result.stderr
+    rows = [(int(s), float(u), float(d)) for s, u, d in STEP_LOG.findall(log)]
+    return rows, wall, log
 
 
 def main() -> None:
@@ -91,7 +93,7 @@ def main() -> None:
         for name, (options, workers, later_epochs) in CASES.items():
             epoch = -(-frames // args.batch_size)  # steps per epoch, a short last batch included
             steps, skip = (3 * epoch, epoch + 1) if later_epochs else (args.steps, args.warmup)
-            rows, wall = train(args.dataset, pretrained, Path(tmp) / re.sub(r"\W+", "_", name), options, workers,
+            rows, wall, _ = train(args.dataset, pretrained, Path(tmp) / re.sub(r"\W+", "_", name), options, workers,
                                steps, args.batch_size)  # fmt: skip
             timed = [(u, d) for s, u, d in rows if s > skip]
             if not timed:

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import platform
 import statistics
 import tempfile
 import time
@@ -32,15 +31,9 @@ BATCH, CAMERAS = 64, ("observation.images.agentview", "observation.images.robot0
 
 
 def machine() -> str:
-    cpu = "unknown CPU"
-    with contextlib.suppress(OSError):
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    amx = "amx_bf16" in Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else False
-    return (f"{cpu}, {torch.get_num_threads()} threads, AMX bf16: {amx}, torch {torch.__version__}, "
-            f"python {platform.python_version()}")  # fmt: skip
+    from lerobot_dinov3.policy.precision import describe_machine
+
+    return describe_machine()
 
 
 def features():

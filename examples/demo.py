@@ -4,8 +4,10 @@
     (ResNet-18, scratch) -> lerobot-eval test + train rows -> Table I-style report + plots -> push to a
     local Hub-compatible registry -> reload the pushed policy with from_pretrained
 
-The budget (demos, steps, rollouts) is deliberately tiny so it runs in about 10 minutes on 2 CPU cores;
-the numbers it produces are real but say nothing about what the study's budgets reach. Re-running reuses
+The budget (demos, steps, rollouts) is deliberately tiny so that it runs in under 12 minutes on 2 CPU cores
+of either kind we use (AVX2-only in fp32, or AMX in bf16: the precision follows the machine); the numbers
+it produces are real but say nothing about what the study's budgets reach (examples/reproduce_lift.sh is
+the recipe that solves Lift). Re-running reuses
 what is already there (the grid skips finished cells); `make demo DEMO_ARGS=--fresh` starts over.
 Everything lands under outputs/demo/.
 """
@@ -35,7 +37,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=REPO / "outputs" / "demo")
     parser.add_argument("--demos", type=int, default=12)
-    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--steps", type=int, default=150)
     parser.add_argument("--episodes", type=int, default=4, help="test rollouts (train rollouts: half)")
     parser.add_argument("--fresh", action="store_true", help="delete outputs/demo first")
     args = parser.parse_args()
@@ -64,7 +66,7 @@ def main() -> None:
         "--eval-every", str(args.steps),
         "--eval-episodes", str(args.episodes), "--train-episodes", str(max(1, args.episodes // 2)),
         "--eval-batch-size", "1", "--device", "cpu",
-        "--train-arg=--num_workers=0", "--train-arg=--policy.use_amp=true",
+        "--train-arg=--num_workers=0",
         "--eval-arg=--policy.noise_scheduler_type=DDIM", "--eval-arg=--policy.num_inference_steps=10")  # fmt: skip
 
     report = out / "report"

@@ -67,12 +67,14 @@ def run_concurrently(commands: dict[str, list[str]], logs: Path, timeout: float,
 
 @pytest.fixture(scope="session")
 def tiny_dinov3_dir(tmp_path_factory) -> Path:
+    import torch
     from transformers import DINOv3ViTConfig, DINOv3ViTModel
 
     path = tmp_path_factory.mktemp("encoders") / "tiny-dinov3"
     config = DINOv3ViTConfig(
         hidden_size=32, intermediate_size=64, num_hidden_layers=3, num_attention_heads=2, num_register_tokens=4
     )
+    torch.manual_seed(0)  # the same weights whichever test asks first
     DINOv3ViTModel(config).save_pretrained(path)
     return path
 

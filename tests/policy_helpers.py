@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 from lerobot.configs.types import FeatureType, PolicyFeature
 
@@ -59,3 +60,14 @@ def train_steps(policy, steps: int = 2, seed: int = 0) -> None:
         optimizer.step()
         optimizer.zero_grad()
         policy.update()
+
+
+def _native_bf16_cpu() -> bool:
+    from lerobot_dinov3.policy.precision import cpu_bf16
+
+    return cpu_bf16().native
+
+
+needs_native_bf16 = pytest.mark.skipif(
+    not _native_bf16_cpu(), reason="this CPU has no native bf16 (AMX / AVX512-BF16): bf16 is emulated here"
+)

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import pytest
 import torch
 
-from policy_helpers import observation, pretrained_policy, training_batch
+from policy_helpers import needs_native_bf16, observation, pretrained_policy, training_batch
 
 
 def _policy(pretrained_dirs, encoder_regime: str = "finetune", **overrides):
@@ -98,21 +99,32 @@ def test_compiled_frozen_backbone_fills_the_feature_cache_with_the_live_features
     # Evaluation runs the compiled frozen backbone live, with the plain policy's actions.
     torch.testing.assert_close(_actions(policies[1]), _actions(policies[0]), rtol=1e-4, atol=1e-4)
 
-    # A compiled frozen backbone is traced with inductor's freezing: its weights are folded into the graph
-    # as constants (here: cast to bf16 once, at compile time), so a weight changed behind its back after the
-    # first call is not seen, while the plain one sees it. That is right only because frozen weights never
-    # change, which is why nothing else is compiled this way (the test above shows the rest re-read theirs).
+
+
+@pytest.mark.parametrize("precision", ["fp32", pytest.param("bf16", marks=needs_native_bf16)])
+def test_compiled_frozen_backbone_folds_its_weights_into_the_graph(pretrained_dirs, precision):
+    """A compiled frozen backbone is traced with inductor's freezing: its weights are folded into the graph
+    as constants, so a weight changed behind its back after the first call is not seen, while the plain one
+    sees it. That is right only because frozen weights never change, which is why nothing else is compiled
+    this way (the first test shows the rest re-read theirs)."""
+    # SpatialSoftmax pooling: the backbone's output is the patch-token grid, which depends on every weight
+    # (a tiny random ViT's CLS token hardly depends on the patches).
+    policies = [_policy(pretrained_dirs, encoder_regime="frozen", use_ema=False, precision=precision,
+                        dinov3_pooling="spatial_softmax", **compiled)
+                for compiled in ({}, {"compile_model": True, "compile_mode": "default"})]  # fmt: skip
     encoders = [policy.diffusion.camera_encoders()[0] for policy in policies]
     assert encoders[1].compiled and not encoders[0].compiled
     images = torch.rand(2, 3, 32, 32, generator=torch.Generator().manual_seed(3))
+    autocast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=precision == "bf16")
     outputs = []
     for encoder in encoders:
-        with torch.autocast("cpu", dtype=torch.bfloat16):
+        with autocast:
             before = encoder._frozen_backbone(images)
-            with torch.no_grad():
-                encoder.features.pretrained_module.embeddings.patch_embeddings.weight.mul_(2.0)
+            with torch.no_grad():  # flips the patch embeddings, which the patch tokens follow
+                encoder.features.pretrained_module.embeddings.patch_embeddings.weight.neg_()
             outputs.append((before.float(), encoder._frozen_backbone(images).float()))
     (plain_before, plain_after), (compiled_before, compiled_after) = outputs
-    torch.testing.assert_close(compiled_before, plain_before, rtol=3e-2, atol=3e-2)  # bf16
-    assert not torch.allclose(plain_after, plain_before, rtol=1e-2, atol=1e-2)
+    tolerance = 3e-2 if precision == "bf16" else 1e-4
+    torch.testing.assert_close(compiled_before, plain_before, rtol=tolerance, atol=tolerance)
+    assert (plain_after - plain_before).abs().max() > 0.5
     torch.testing.assert_close(compiled_after, compiled_before)

@@ -19,12 +19,16 @@ from lerobot.optim import AdamWConfig, OptimizerConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
 from lerobot_dinov3.policy.dinov3_architectures import DINOV3_ARCHITECTURES
+from lerobot_dinov3.policy.normalization import identity_dims_from_names
+from lerobot_dinov3.policy.precision import PRECISIONS, choose_precision
 
 RESNET_ENCODERS = ("resnet18",)
 VISION_ENCODERS = (*DINOV3_ARCHITECTURES, *RESNET_ENCODERS)
 ENCODER_REGIMES = ("scratch", "frozen", "finetune")
 DINOV3_POOLINGS = ("cls", "spatial_softmax")
 DINOV3_ATTENTIONS = ("auto", "sdpa", "eager")
+DINOV3_CROP_FITS = ("resize", "pad", "truncate")
+NORMALIZATIONS = ("diffusion_policy", "min_max")
 
 # torchvision's ImageNet-1k weights, fetched by torchvision itself (into $TORCH_HOME).
 TORCHVISION_IMAGENET = "torchvision:IMAGENET1K_V1"
@@ -76,8 +80,13 @@ class DiffusionDinov3Config(DiffusionConfig):
             encoder ablation used 0.1). The new heads and the U-Net always use `optimizer_lr`.
         finetune_last_n_blocks: ViT only; with `finetune`, train only the last N transformer blocks (and the
             final norm). 0 trains all blocks.
-        encoder_input_size: ViT only; None feeds the crop at its native size (a 76 px crop is a 4x4 patch
-            grid), otherwise the crop is resized to this many pixels (a multiple of 16, e.g. 224).
+        encoder_input_size: ViT only; None feeds the crop at its own size (fitted to the patch grid by
+            `dinov3_crop_fit`), otherwise the crop is resized to this many pixels (a multiple of 16, e.g. 224).
+        dinov3_crop_fit: ViT only, with `encoder_input_size=None`: how a crop whose side is not a multiple of
+            the 16 px patch is fed. `resize` (default) scales it bilinearly to the next multiple (76 -> 80 px,
+            a 5x5 grid), `pad` pads its bottom/right edges with zeros (the ImageNet mean) to that size, and
+            `truncate` is the paper-literal native input, where the patch convolution silently drops the last
+            `side % 16` rows and columns (a 76 px crop is seen as 64 px: 29% of its pixels never reach the ViT).
         dinov3_pooling: `cls` (the normalised CLS token, as Diffusion Policy uses ViT features) or
             `spatial_softmax` (patch-token grid -> SpatialSoftmax -> Linear, mirroring the ResNet head).
         dinov3_attention: ViT only; the attention kernel. `sdpa` is PyTorch's fused scaled_dot_product_attention,
@@ -88,8 +97,24 @@ class DiffusionDinov3Config(DiffusionConfig):
             reuse it on later steps (see policy/feature_cache.py: a bank of `frozen_cache_crops` crops per frame
             replaces a fresh random crop every step). Evaluation always runs the encoder live.
         frozen_cache_crops: crop positions cached per frame (centre + random ones; 1 = centre only).
-        encoder_channels_last: ResNet only; under bf16 (`--policy.use_amp=true`) feed the convolutions NHWC
-            (channels_last) tensors, oneDNN's fast layout on CPU. No effect in fp32 or on the ViT.
+        encoder_channels_last: ResNet only; under bf16 autocast feed the convolutions NHWC (channels_last)
+            tensors, oneDNN's fast layout for native bf16 on CPU. No effect in fp32 or on the ViT.
+        use_group_norm (LeRobot's field, with an automatic default here): ResNet-18 only. None picks GroupNorm
+            (channels/16 groups, robomimic's and the paper's `use_group_norm: True`) for `scratch` and
+            `finetune`, and keeps torchvision's pretrained BatchNorm for `frozen`, held in eval mode (fresh
+            GroupNorm layers would never be trained there). true/false force either; `frozen` with true is
+            the paper-literal variant.
+        precision: `auto` (default), `fp32` or `bf16`. Sets LeRobot's `use_amp` (bf16 autocast in
+            lerobot-train and lerobot-eval) from the hardware: bf16 only where it is native (CUDA with bf16, a
+            CPU with AMX or AVX512-BF16) and measured faster; fp32 elsewhere. See policy/precision.py.
+            `use_amp` itself is derived and should not be passed.
+        normalization: how `observation.state` and `action` are scaled. `diffusion_policy` (default) follows
+            Diffusion Policy on robomimic data: positions and gripper qpos min-max to [-1, 1], the eef
+            quaternion, the action's rotation_6d and gripper command (and every delta action dimension) left
+            as they are. Which dimensions those are is read from the dataset's feature names
+            (`identity_normalized_dims`). `min_max` is LeRobot's default, min-max on every dimension.
+        identity_normalized_dims: filled in from the dataset's feature names when the policy is made for a
+            dataset: per feature, the dimensions `diffusion_policy` normalization leaves unscaled.
         encoder_architecture: filled in automatically with the pretrained checkpoint's architecture (JSON), so a
             saved policy is rebuilt without contacting the Hub.
         compile_model (LeRobot's field, wider here): torch.compile the camera backbones as well as the U-Net, in
@@ -110,7 +135,7 @@ class DiffusionDinov3Config(DiffusionConfig):
     crop_is_random: bool = True
     # LeRobot's own torchvision download is never used; pretrained weights go through `pretrained_encoder`.
     pretrained_backbone_weights: str | None = None
-    use_group_norm: bool = True
+    use_group_norm: bool | None = None
 
     # The study's small U-Net (Diffusion Policy's default is [512, 1024, 2048] / 128).
     down_dims: tuple[int, ...] = (128, 256, 512)
@@ -124,12 +149,17 @@ class DiffusionDinov3Config(DiffusionConfig):
     encoder_input_size: int | None = None
     dinov3_pooling: str = "cls"
     dinov3_attention: str = "auto"
+    dinov3_crop_fit: str = "resize"
     encoder_architecture: str | None = None
     frozen_feature_cache: bool = True
     frozen_cache_crops: int = 4
     encoder_channels_last: bool = True
 
     optimizer_fused: bool = True
+
+    precision: str = "auto"
+    normalization: str = "diffusion_policy"
+    identity_normalized_dims: dict[str, list[int]] | None = None
 
     use_ema: bool = True
     ema_power: float = 0.75
@@ -139,11 +169,18 @@ class DiffusionDinov3Config(DiffusionConfig):
     ema_update_after_step: int = 0
 
     def __post_init__(self):
+        if self.use_group_norm is None:
+            self.use_group_norm = self.encoder_regime != "frozen"
         super().__post_init__()
         _check_choice("vision_encoder", self.vision_encoder, VISION_ENCODERS, example="dinov3_vits16")
         _check_choice("encoder_regime", self.encoder_regime, ENCODER_REGIMES, example="frozen")
         _check_choice("dinov3_pooling", self.dinov3_pooling, DINOV3_POOLINGS)
         _check_choice("dinov3_attention", self.dinov3_attention, DINOV3_ATTENTIONS)
+        _check_choice("dinov3_crop_fit", self.dinov3_crop_fit, DINOV3_CROP_FITS)
+        _check_choice("precision", self.precision, PRECISIONS)
+        _check_choice("normalization", self.normalization, NORMALIZATIONS)
+        # LeRobot's scripts read `use_amp`; it is decided again on every load, for the machine it runs on.
+        self.use_amp = choose_precision(self.precision, self.device, self.encoder_regime).use_amp
         if self.pretrained_backbone_weights is not None:
             raise _invalid(
                 "pretrained_backbone_weights is LeRobot's torchvision download and is not used by diffusion_dinov3; "
@@ -171,6 +208,11 @@ class DiffusionDinov3Config(DiffusionConfig):
             raise _invalid(f"frozen_cache_crops must be >= 1, got {self.frozen_cache_crops}.")
         if not 0.0 <= self.ema_min_decay <= self.ema_max_decay <= 1.0:
             raise _invalid("EMA decays must satisfy 0 <= ema_min_decay <= ema_max_decay <= 1.")
+
+    def set_dataset_feature_metadata(self, features: dict[str, dict]) -> None:
+        """Called by LeRobot's `make_policy` with the dataset's features: remember which state and action
+        dimensions Diffusion Policy's normalization leaves unscaled (saved with the policy's config)."""
+        self.identity_normalized_dims = identity_dims_from_names(features)
 
     @property
     def is_vit(self) -> bool:

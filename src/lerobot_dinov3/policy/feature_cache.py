@@ -12,7 +12,10 @@ output, and evaluation always runs the encoder live on the images.
 Frames are identified by LeRobot's `index` batch key and the `observation.state_is_pad` flags: observation
 step `d` (<= 0) of a sample is frame `index + d`, except that steps before the episode start are padded by
 LeRobot with copies of the episode's first frame, so they map to that frame.
-Entries are stored as float16 to halve memory.
+Entries are stored in 16 bits to halve memory: in bf16 when the backbone computed them under bf16 autocast
+(which `precision=auto` only uses where bf16 is native), so they are kept exactly as computed, and in float16
+otherwise (an fp32 backbone's features keep more mantissa bits in float16, and every x86-64 CPU with AVX2
+converts float16 in hardware).
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ class FrozenFeatureCache:
     def __init__(self, crop_hw: tuple[int, int], crops: int, random_crops: bool):
         self.crop_hw = crop_hw
         self.crops = crops if random_crops else 1
-        self.features: Tensor | None = None  # (frames, crops, *feature_shape), float16
+        self.features: Tensor | None = None  # (frames, crops, *feature_shape), float16 or bfloat16
         self.filled = torch.zeros(0, dtype=torch.bool)
 
     @staticmethod
@@ -36,12 +39,12 @@ class FrozenFeatureCache:
         first_real = is_pad.sum(dim=1, keepdim=True)  # padding only ever precedes the episode's first frame
         return (index[:, None] + torch.maximum(steps, first_real) - (n_obs_steps - 1)).long()
 
-    def _grow(self, size: int, feature_shape: tuple[int, ...]) -> None:
+    def _grow(self, size: int, feature_shape: tuple[int, ...], dtype: torch.dtype) -> None:
         old = 0 if self.features is None else self.features.shape[0]
         if size <= old:
             return
         size = max(size, 2 * old)
-        grown = torch.zeros(size, self.crops, *feature_shape, dtype=torch.float16)
+        grown = torch.zeros(size, self.crops, *feature_shape, dtype=dtype)
         filled = torch.zeros(size, dtype=torch.bool)
         if self.features is not None:
             grown[:old] = self.features
@@ -70,8 +73,9 @@ class FrozenFeatureCache:
         crops = images[batch, channels, rows[:, :, None, :, None], cols[:, :, None, None, :]]  # (n, K, C, h, w)
         out = backbone(crops.flatten(0, 1))
         out = out.reshape(n, self.crops, *out.shape[1:])
-        self._grow(int(keys.max()) + 1, tuple(out.shape[2:]))
-        self.features[keys] = out.to("cpu", torch.float16)
+        dtype = self.features.dtype if self.features is not None else _storage_dtype(out.dtype)
+        self._grow(int(keys.max()) + 1, tuple(out.shape[2:]), dtype)
+        self.features[keys] = out.to("cpu", dtype)
         self.filled[keys] = True
 
     def lookup(self, keys: Tensor, images: Tensor, backbone) -> Tensor:
@@ -90,6 +94,10 @@ class FrozenFeatureCache:
         choice = torch.randint(0, self.crops, (flat_keys.shape[0],))
         out = self.features[flat_keys, choice].to(device=images.device, dtype=torch.float32)
         return out.reshape(*keys.shape, *out.shape[1:])
+
+
+def _storage_dtype(computed: torch.dtype) -> torch.dtype:
+    return torch.bfloat16 if computed == torch.bfloat16 else torch.float16
 
 
 def _first_occurrence(keys: Tensor) -> tuple[Tensor, Tensor]:

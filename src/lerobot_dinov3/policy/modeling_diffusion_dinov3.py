@@ -22,6 +22,7 @@ from lerobot_dinov3.policy.compiled_modules import compile_diffusion_modules
 from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
 from lerobot_dinov3.policy.ema import EmaCopy
 from lerobot_dinov3.policy.feature_cache import FrozenFeatureCache
+from lerobot_dinov3.policy.precision import choose_precision, report_precision
 from lerobot_dinov3.policy.vision_encoders import make_camera_encoders
 
 
@@ -93,6 +94,7 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
         `config.pretrained_path` is set (lerobot-eval, --policy.path, --resume) the checkpoint provides them."""
         PreTrainedPolicy.__init__(self, config)
         config.validate_features()
+        report_precision(choose_precision(config.precision, config.device, config.encoder_regime))
         self.config = config
         self._queues = None
         if load_encoder_weights is None:
@@ -180,5 +182,23 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
         }  # fmt: skip
         if config is None:
             config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **hub_kwargs)
+        if config.is_vit and "dinov3_crop_fit" not in _saved_config(pretrained_name_or_path, hub_kwargs):
+            # Saved before the crop was fitted to the patch grid: the ViT was trained on truncated crops.
+            config.dinov3_crop_fit = "truncate"
         kwargs.setdefault("load_encoder_weights", False)
         return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)
+
+
+def _saved_config(pretrained_name_or_path: str | Path, hub_kwargs: dict) -> dict:
+    """The policy's config.json as saved (a directory or a Hub repo; the Hub copy is already cached)."""
+    import json
+
+    from huggingface_hub import hf_hub_download
+    from huggingface_hub.constants import CONFIG_NAME
+
+    path = Path(pretrained_name_or_path)
+    if path.is_dir():
+        file = path / CONFIG_NAME
+    else:
+        file = hf_hub_download(str(pretrained_name_or_path), CONFIG_NAME, **hub_kwargs)
+    return json.loads(Path(file).read_text())

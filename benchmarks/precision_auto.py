@@ -1,0 +1,82 @@
+"""`--policy.precision=auto` in the real `lerobot-train` loop: the automatic choice against explicit fp32 and bf16.
+
+Issue 14 asks that, with no precision flag, training runs in fp32 on a CPU without native bf16 at the speed
+of an explicit fp32 run (within 10%), and in bf16 where the committed benchmarks show bf16 is faster.
+This runs the real console script three times per case in interleaved rounds (auto, fp32, bf16), reads
+LeRobot's own per-step `updt_s` + `data_s` (`--log_freq=1`), and reads which precision `auto` chose from
+the policy's start-up log line. Cases: ResNet-18 scratch at batch 16 (the `make demo` and recipe encoder)
+and DINOv3-S scratch at batch 16.
+
+Where the CPU has native bf16, `ONEDNN_MAX_CPU_ISA=AVX2` caps oneDNN to AVX2 kernels, which is how an AMX
+machine can show what emulated bf16 costs; the header then says so. It is not an AVX2-only CPU: its other
+kernels (ATen's, set with ATEN_CPU_CAPABILITY=avx2) and its caches and clocks still differ.
+
+    .venv/bin/python benchmarks/precision_auto.py outputs/demo/datasets/lift [--steps 8 --warmup 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from train_loop import train
+from train_step import machine, save_random_pretrained
+
+ENCODERS = {
+    "resnet18 scratch": ["--policy.vision_encoder=resnet18", "--policy.encoder_regime=scratch"],
+    "dinov3_vits16 scratch": ["--policy.vision_encoder=dinov3_vits16", "--policy.encoder_regime=scratch"],
+}
+PRECISIONS = {"auto (no flag)": [], "fp32": ["--policy.precision=fp32"], "bf16": ["--policy.precision=bf16"]}
+CHOICE = re.compile(r"diffusion_dinov3 precision: (.*)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("dataset", type=Path)
+    parser.add_argument("--steps", type=int, default=8)
+    parser.add_argument("--warmup", type=int, default=3)
+    parser.add_argument("--batch-size", type=int, default=16)
+    parser.add_argument("--rounds", type=int, default=2)
+    parser.add_argument("--encoders", default=",".join(ENCODERS))
+    parser.add_argument("--skip-bf16", action="store_true", help="leave out forced bf16 (slow where emulated)")
+    args = parser.parse_args()
+    print("machine:", machine())
+    cap = os.environ.get("ONEDNN_MAX_CPU_ISA")
+    if cap:
+        print(f"# oneDNN capped at {cap} (ONEDNN_MAX_CPU_ISA), ATEN_CPU_CAPABILITY="
+              f"{os.environ.get('ATEN_CPU_CAPABILITY', 'unset')}: not a real AVX2-only CPU")
+    print(f"# {time.strftime('%Y-%m-%d %H:%M')}  dataset {args.dataset}, batch {args.batch_size}, num_workers 2, "
+          f"steps {args.warmup + 1}-{args.steps} timed, {args.rounds} interleaved rounds; "
+          f"load average at start: {os.getloadavg()[0]:.2f}")  # fmt: skip
+    precisions = {k: v for k, v in PRECISIONS.items() if not (args.skip_bf16 and k == "bf16")}
+    with tempfile.TemporaryDirectory() as tmp:
+        pretrained = save_random_pretrained(Path(tmp))["dinov3_vits16"]
+        for encoder in args.encoders.split(","):
+            steps: dict[str, list[float]] = {name: [] for name in precisions}
+            chosen = {}
+            for round_ in range(args.rounds):
+                for name, flags in precisions.items():
+                    out = Path(tmp) / f"{re.sub(r'\W+', '_', encoder + name)}_{round_}"
+                    rows, _, log = train(args.dataset, pretrained, out, ENCODERS[encoder] + flags, 2, args.steps,
+                                         args.batch_size)  # fmt: skip
+                    steps[name] += [u + d for s, u, d in rows if s > args.warmup]
+                    chosen[name] = CHOICE.search(log).group(1) if CHOICE.search(log) else "(not logged)"
+            print(f"\n{encoder}:")
+            medians = {name: statistics.median(times) for name, times in steps.items()}
+            for name, median in medians.items():
+                print(f"  {name:<15s} {median:6.2f} s/step (update + data)   {chosen[name]}")
+            fp32 = medians["fp32"]
+            line = f"  auto / fp32 = {medians['auto (no flag)'] / fp32:.2f}"
+            if "bf16" in medians:
+                line += f", auto / bf16 = {medians['auto (no flag)'] / medians['bf16']:.2f}, bf16 / fp32 = {medians['bf16'] / fp32:.2f}"
+            print(line)
+    print(f"# load average at end: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
