@@ -43,7 +43,10 @@ def test_config_loads_through_lerobot_train_parser(task, encoder, regime, tmp_pa
     assert tuple(policy.crop_shape) == (spec.crop, spec.crop)  # Push-T 96 -> 84, robomimic 84 -> 76
     assert tuple(policy.down_dims) == (128, 256, 512) and policy.diffusion_step_embed_dim == 64
     assert (policy.n_obs_steps, policy.horizon, policy.n_action_steps) == (2, 16, 8)
-    assert policy.use_ema and policy.use_group_norm and not policy.push_to_hub
+    assert policy.use_ema and not policy.push_to_hub
+    # A frozen ResNet-18 keeps its pretrained BatchNorm; GroupNorm (the appendix's) wherever the encoder trains.
+    assert policy.use_group_norm == (regime != "frozen")
+    assert policy.precision == "auto" and policy.normalization == "diffusion_policy"
     assert policy.optimizer_lr == 1e-4 and tuple(policy.optimizer_betas) == (0.95, 0.999)
     assert policy.optimizer_weight_decay == 1e-6 and policy.scheduler_warmup_steps == 500
     if regime != "scratch":

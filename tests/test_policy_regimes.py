@@ -48,16 +48,32 @@ def test_frozen_weights_are_the_pretrained_ones(pretrained_dirs):
     assert all(torch.equal(saved[k], vit[k]) for k in saved)
 
 
-def test_frozen_resnet_convolutions_are_the_pretrained_ones(pretrained_dirs):
+def test_frozen_resnet_keeps_its_pretrained_batchnorm_in_eval_mode(pretrained_dirs):
     from safetensors.torch import load_file
 
     saved = load_file(pretrained_dirs["resnet18"] / "model.safetensors")
-    encoder = pretrained_policy("resnet18", "frozen", pretrained_dirs).diffusion.camera_encoders()[1]
-    trunk = encoder.features.pretrained_module
+    policy = pretrained_policy("resnet18", "frozen", pretrained_dirs)
+    trunk = policy.diffusion.camera_encoders()[1].features.pretrained_module
     assert torch.equal(trunk[0].weight, saved["conv1.weight"])
     assert torch.equal(trunk[7][1].conv2.weight, saved["layer4.1.conv2.weight"])
-    # robomimic's ResNet: GroupNorm with channels // 16 groups in place of BatchNorm.
-    assert isinstance(trunk[1], torch.nn.GroupNorm) and trunk[1].num_groups == 64 // 16
+    # torchvision's BatchNorm with its pretrained statistics (fresh GroupNorms would never be trained here).
+    assert isinstance(trunk[1], torch.nn.BatchNorm2d)
+    assert torch.equal(trunk[1].running_mean, saved["bn1.running_mean"])
+    train_steps(policy, steps=2)
+    assert not any(m.training for m in trunk.modules() if isinstance(m, torch.nn.BatchNorm2d))
+    assert torch.equal(trunk[1].running_mean, saved["bn1.running_mean"])  # no statistic drift
+    assert torch.equal(trunk[7][1].bn2.running_var, saved["layer4.1.bn2.running_var"])
+    # The paper-literal variant: robomimic's GroupNorm (channels // 16 groups) in place of BatchNorm.
+    literal = pretrained_policy("resnet18", "frozen", pretrained_dirs, use_group_norm=True)
+    gn_trunk = literal.diffusion.camera_encoders()[1].features.pretrained_module
+    assert isinstance(gn_trunk[1], torch.nn.GroupNorm) and gn_trunk[1].num_groups == 64 // 16
+    assert torch.equal(gn_trunk[0].weight, saved["conv1.weight"])
+
+
+def test_scratch_and_finetune_resnets_use_group_norm(pretrained_dirs):
+    for regime in ("scratch", "finetune"):
+        trunk = pretrained_policy("resnet18", regime, pretrained_dirs).diffusion.camera_encoders()[0].features
+        assert isinstance(trunk.pretrained_module[1], torch.nn.GroupNorm), regime
 
 
 @pytest.mark.parametrize("encoder", ENCODERS)
@@ -121,12 +137,15 @@ def test_finetune_last_n_blocks_trains_only_those_blocks(pretrained_dirs):
     assert torch.equal(before, vit.model.layer[0].mlp.up_proj.weight)
 
 
-def test_native_and_resized_vit_inputs(pretrained_dirs):
-    native = pretrained_policy("dinov3_vits16", "frozen", pretrained_dirs, dinov3_pooling="spatial_softmax")
-    assert native.diffusion.camera_encoders()[0].features.grid == (4, 4)  # 76 px crop -> 4x4 patches
+def test_fitted_truncated_and_resized_vit_inputs(pretrained_dirs):
+    fitted = pretrained_policy("dinov3_vits16", "frozen", pretrained_dirs, dinov3_pooling="spatial_softmax")
+    assert fitted.diffusion.camera_encoders()[0].features.grid == (5, 5)  # 76 px crop -> 80 px -> 5x5 patches
+    truncated = pretrained_policy("dinov3_vits16", "frozen", pretrained_dirs, dinov3_pooling="spatial_softmax",
+                                  dinov3_crop_fit="truncate")  # fmt: skip
+    assert truncated.diffusion.camera_encoders()[0].features.grid == (4, 4)  # the paper's 4x4 of 76 px
     resized = pretrained_policy("dinov3_vits16", "frozen", pretrained_dirs, encoder_input_size=96)
     assert resized.diffusion.camera_encoders()[0].features.grid == (6, 6)
-    for policy in (native, resized):
+    for policy in (fitted, truncated, resized):
         train_steps(policy, steps=1)
 
 

@@ -52,13 +52,14 @@ def backbone_weights(policy) -> dict[str, torch.Tensor]:
     }
 
 
-def pretrained_reference(encoder: str, pretrained_dirs) -> dict[str, torch.Tensor]:
-    """The backbone weights a fresh policy reads from the pretrained directory (the 'before' state)."""
+def pretrained_reference(encoder: str, regime: str, pretrained_dirs) -> dict[str, torch.Tensor]:
+    """The backbone weights a fresh policy of `regime` reads from the pretrained directory (the 'before'
+    state; a frozen ResNet keeps BatchNorm, a finetuned one gets GroupNorm)."""
     from policy_helpers import make_config
 
     from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
 
-    config = make_config(vision_encoder=encoder, encoder_regime="frozen", pretrained_encoder=str(pretrained_dirs[encoder]))
+    config = make_config(vision_encoder=encoder, encoder_regime=regime, pretrained_encoder=str(pretrained_dirs[encoder]))
     return backbone_weights(DiffusionDinov3Policy(config))
 
 
@@ -84,7 +85,7 @@ def test_lerobot_train_every_encoder_and_regime(tmp_path, tiny_dataset, pretrain
     assert action.shape == (1, 10) and torch.isfinite(action).all()
 
     if regime != "scratch":
-        reference = pretrained_reference(encoder, pretrained_dirs)
+        reference = pretrained_reference(encoder, regime, pretrained_dirs)
         trained = backbone_weights(policy)
         same = [torch.equal(reference[k], trained[k]) for k in reference]
         if regime == "frozen":

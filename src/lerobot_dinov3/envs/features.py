@@ -24,9 +24,25 @@ ROBOMIMIC_CAMERAS = {
 ROBOMIMIC_STATE_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
 ROBOMIMIC_STATE_DIM = 9
 
+ROBOMIMIC_STATE_NAMES = ("eef_pos_x", "eef_pos_y", "eef_pos_z", "eef_quat_x", "eef_quat_y", "eef_quat_z",
+                         "eef_quat_w", "gripper_qpos_left", "gripper_qpos_right")  # fmt: skip
+
 # delta: robomimic ph's 7-d OSC_POSE delta [dpos(3), axis-angle(3), gripper]
 # abs:   Diffusion Policy's 10-d absolute action [pos(3), rotation_6d(6), gripper]
-ROBOMIMIC_ACTION_DIMS = {"delta": 7, "abs": 10}
+ROBOMIMIC_ACTION_NAMES = {
+    "delta": ("delta_pos_x", "delta_pos_y", "delta_pos_z", "delta_rot_x", "delta_rot_y", "delta_rot_z",
+              "gripper_command"),
+    "abs": ("pos_x", "pos_y", "pos_z", *(f"rot6d_{i}" for i in range(6)), "gripper_command"),
+}  # fmt: skip
+ROBOMIMIC_ACTION_DIMS = {space: len(names) for space, names in ROBOMIMIC_ACTION_NAMES.items()}
+
+# Dimensions Diffusion Policy leaves unnormalized on robomimic data (`get_normalizer` with
+# `robomimic_abs_action_only_normalizer_from_stat`, identity for `*quat` obs): the eef quaternion, the
+# absolute action's rotation_6d and gripper command, and every dimension of a delta action (already in
+# [-1, 1]). Positions and the gripper qpos are min-max scaled.
+DP_IDENTITY_NORMALIZED_NAMES = frozenset(
+    {*ROBOMIMIC_STATE_NAMES[3:7], *ROBOMIMIC_ACTION_NAMES["abs"][3:], *ROBOMIMIC_ACTION_NAMES["delta"]}
+)
 
 # --env.task -> robosuite environment name
 ROBOMIMIC_TASKS = {"lift": "Lift", "can": "PickPlaceCan", "square": "NutAssemblySquare"}
@@ -61,8 +77,9 @@ def robomimic_features(action_space: str = "delta") -> dict[str, dict]:
         key: {"dtype": "video", "shape": (size, size, 3), "names": ["height", "width", "channels"]}
         for key in ROBOMIMIC_CAMERAS.values()
     }
-    features[STATE_KEY] = {"dtype": "float32", "shape": (ROBOMIMIC_STATE_DIM,), "names": None}
-    features[ACTION_KEY] = {"dtype": "float32", "shape": (ROBOMIMIC_ACTION_DIMS[action_space],), "names": None}
+    features[STATE_KEY] = {"dtype": "float32", "shape": (ROBOMIMIC_STATE_DIM,), "names": list(ROBOMIMIC_STATE_NAMES)}
+    names = list(ROBOMIMIC_ACTION_NAMES[action_space])
+    features[ACTION_KEY] = {"dtype": "float32", "shape": (len(names),), "names": names}
     return features
 
 

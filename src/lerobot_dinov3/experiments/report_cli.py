@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 from pathlib import Path
 
@@ -164,12 +165,34 @@ def _budget_lines(runs_dir: Path, results: dict) -> list[str]:
         if source != PRETRAINED_SOURCES.get(encoder):
             lines.append(f"- {ARCHITECTURES[encoder][0]} frozen/finetune cells used weights from `{source}` "
                          f"(not the study's `{PRETRAINED_SOURCES.get(encoder)}`)")  # fmt: skip
+    lines += _policy_setting_lines(done)
     runs = C.read_manifest(runs_dir).get("runs", [])
     if runs:
         last = runs[-1]
         device = last.get("device") or "LeRobot's default device"
         lines.append(f"- batch size {last.get('batch_size')}, device: {device}")
     return lines
+
+
+def _policy_setting_lines(done: list) -> list[str]:
+    """Where the cells' saved policies depart from the paper's literal settings, say how (read from each
+    cell's final checkpoint config)."""
+    seen: dict[str, set[str]] = {}
+    for res in done:
+        config_file = res.cell.train_dir / "checkpoints" / "last" / "pretrained_model" / "config.json"
+        if not config_file.is_file():
+            continue
+        config = json.loads(config_file.read_text())
+        label = f"{ARCHITECTURES[res.cell.encoder][0]} {res.cell.regime}"
+        if res.cell.encoder == "resnet18" and res.cell.regime == "frozen":
+            norm = ("the paper's fresh GroupNorm (never trained when frozen)" if config.get("use_group_norm")
+                    else "torchvision's pretrained BatchNorm, held in eval mode (the paper: fresh GroupNorm)")  # fmt: skip
+            seen.setdefault(f"{label}: {norm}", set())
+        if config.get("dinov3_crop_fit") and res.cell.encoder != "resnet18":
+            seen.setdefault(f"DINOv3 crops fed as `{config['dinov3_crop_fit']}` (paper: `truncate`)", set()).add(label)
+        if config.get("normalization"):
+            seen.setdefault(f"state/action normalization `{config['normalization']}`", set()).add(label)
+    return [f"- {text}" + (f" ({', '.join(sorted(cells))})" if cells else "") for text, cells in seen.items()]
 
 
 def _rel(path: Path, start: Path) -> str:

@@ -54,7 +54,8 @@ TASKS: dict[str, TaskSpec] = {
 
 # The appendix trains with dataloader batch 16 and gradient_accumulate_every 2, i.e. one AdamW step per 32
 # samples on the mean loss. lerobot-train has no gradient accumulation; one batch of 32 gives the same
-# update (the encoders use GroupNorm, so no statistic depends on the micro-batch split).
+# update (the encoders use GroupNorm, or a frozen BatchNorm in eval mode, so no statistic depends on the
+# micro-batch split).
 BATCH_SIZE = 32
 EPOCHS = 100  # num_epochs
 CHECKPOINT_EVERY_EPOCHS = 20  # checkpoint_every / rollout_every
@@ -83,7 +84,6 @@ POLICY_SETTINGS: dict = {
     "prediction_type": "epsilon",
     "clip_sample": True,
     "crop_is_random": True,
-    "use_group_norm": True,
     "use_separate_rgb_encoder_per_camera": True,  # share_rgb_model: False
     "use_ema": True,
     "ema_power": 0.75,
@@ -101,6 +101,13 @@ POLICY_SETTINGS: dict = {
     "encoder_lr_scale": 1.0,
     "push_to_hub": False,  # push with `lerobot-dinov3 push`, or override with --policy.push_to_hub=true
 }
+
+# ResNet-18's normalization layers per regime. The appendix's `use_group_norm: True` replaces every BatchNorm
+# by a fresh GroupNorm (channels/16 groups) and loads only the conv weights; that is right where the encoder
+# trains, but in `frozen` those GroupNorms would never be trained, so the frozen cells keep torchvision's
+# pretrained BatchNorm (held in eval mode), as Diffusion Policy's frozen ablation did. The paper-literal
+# frozen variant: --train-arg=--policy.use_group_norm=true.
+USE_GROUP_NORM = {"scratch": True, "frozen": False, "finetune": True}
 
 # Weights the study's pretrained regimes start from (the policy's own defaults, written out).
 PRETRAINED_SOURCES = {

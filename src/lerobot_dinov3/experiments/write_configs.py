@@ -32,6 +32,8 @@ def train_config(task: str, encoder: str, regime: str) -> dict:
     steps = study.reference_steps(task)
     policy = dict(study.POLICY_SETTINGS)
     policy.update(vision_encoder=encoder, encoder_regime=regime, crop_shape=[spec.crop, spec.crop])
+    if encoder == "resnet18":
+        policy["use_group_norm"] = study.USE_GROUP_NORM[regime]
     if regime != "scratch":
         policy["pretrained_encoder"] = study.PRETRAINED_SOURCES[encoder]
     env: dict = {"type": spec.env_type}

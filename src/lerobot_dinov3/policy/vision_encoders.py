@@ -63,12 +63,17 @@ class Dinov3Features(nn.Module):
         # The mask token is only used for masked-image pretraining; left trainable it would never get a
         # gradient, which DistributedDataParallel rejects.
         self.vit.embeddings.mask_token.requires_grad_(False)
-        self.input_size = config.encoder_input_size
         self.pooling = config.dinov3_pooling
         self.attention = config.dinov3_attention
         hidden, patch = vit.config.hidden_size, vit.config.patch_size
-        side_h, side_w = (self.input_size, self.input_size) if self.input_size else crop_hw
-        self.grid = (side_h // patch, side_w // patch)
+        self.crop_fit = "resize" if config.encoder_input_size else config.dinov3_crop_fit
+        if config.encoder_input_size:
+            self.input_hw = (config.encoder_input_size, config.encoder_input_size)
+        elif self.crop_fit == "truncate":  # the patch convolution drops the rows and columns past the grid
+            self.input_hw = tuple(crop_hw)
+        else:  # the next multiple of the patch size, so that every pixel of the crop reaches a patch
+            self.input_hw = tuple(-(-side // patch) * patch for side in crop_hw)
+        self.grid = (self.input_hw[0] // patch, self.input_hw[1] // patch)
         self.prefix_tokens = 1 + vit.config.num_register_tokens
         if self.pooling == "cls":
             self.head = None
@@ -83,9 +88,16 @@ class Dinov3Features(nn.Module):
             )
             self.feature_dim = 2 * keypoints
 
+    def fit_to_patches(self, x: Tensor) -> Tensor:
+        """The crop as the ViT takes it: resized or zero-padded (the ImageNet mean) to `input_hw`."""
+        if tuple(x.shape[-2:]) == self.input_hw:
+            return x
+        if self.crop_fit == "pad":
+            return F.pad(x, (0, self.input_hw[1] - x.shape[-1], 0, self.input_hw[0] - x.shape[-2]))
+        return F.interpolate(x, size=self.input_hw, mode="bilinear", align_corners=False)
+
     def backbone_features(self, x: Tensor) -> Tensor:
-        if self.input_size:
-            x = F.interpolate(x, size=(self.input_size, self.input_size), mode="bilinear", align_corners=False)
+        x = self.fit_to_patches(x)
         attention = self.attention_kernel(x)
         if self.vit.config._attn_implementation != attention:
             # transformers looks the kernel up on every forward, so switching is just this assignment.
