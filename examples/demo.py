@@ -67,6 +67,8 @@ def main() -> None:
         "--eval-episodes", str(args.episodes), "--train-episodes", str(max(1, args.episodes // 2)),
         "--eval-batch-size", "1", "--device", "cpu",
         "--train-arg=--num_workers=0",
+        # The reproduce_lift.sh schedule, scaled: the study's 500 warm-up steps would outlast the whole run.
+        "--train-arg=--policy.optimizer_lr=5e-4", f"--train-arg=--policy.scheduler_warmup_steps={max(1, args.steps // 12)}",
         "--eval-arg=--policy.noise_scheduler_type=DDIM", "--eval-arg=--policy.num_inference_steps=10")  # fmt: skip
 
     report = out / "report"
