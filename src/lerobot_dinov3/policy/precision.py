@@ -2,8 +2,8 @@
 
 bf16 autocast pays only where the hardware has native bf16 arithmetic: a CUDA GPU that supports it, or a
 CPU whose oneDNN gets native bf16 instructions (AMX tiles or AVX512-BF16). Everywhere else oneDNN
-emulates bf16, and emulated it is not a little slower but more than an order of magnitude: on an AVX2-only
-CPU a bf16 matmul runs ~90x slower than fp32 and a ResNet-18 training step ~20x (benchmarks/README.md).
+emulates bf16, and emulated it is not a little slower than fp32 but an order of magnitude or more (the
+README's "Performance on a CPU" and benchmarks/results/precision_auto.txt have the measurements).
 
 `precision=auto` (the default) therefore means:
 - CUDA with bf16 support: bf16 autocast;
@@ -25,6 +25,7 @@ import logging
 import os
 import platform
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 
@@ -79,12 +80,11 @@ def cpu_bf16() -> CpuBf16:
 
 def cpu_model() -> str:
     try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
     except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
+        lines = []
+    models = [line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")]
+    return models[0] if models else platform.processor() or "unknown CPU"
 
 
 def describe_machine() -> str:
