@@ -71,13 +71,6 @@ def test_nan_or_inf_found_mid_stream(tmp_path, capsys, key, value):
     assert_fails_cleanly(capsys, tmp_path, "robomimic", src, f"data/demo_2/{key}", "NaN or inf", "frame 5")
 
 
-def test_non_contiguous_demo_names(tmp_path, capsys):
-    d = demos(4)
-    del d["demo_2"]
-    src = write_robomimic(tmp_path / "x.hdf5", d)
-    assert_fails_cleanly(capsys, tmp_path, "robomimic", src, "data/demo_2", "contiguous", "found demo_3")
-
-
 @pytest.mark.parametrize("name", ["demo_01", "trajectory_0"])
 def test_bad_demo_name(tmp_path, capsys, name):
     d = demos(1)

@@ -125,6 +125,32 @@ def test_robomimic_metadata(robomimic_converted, robomimic_file):
     assert not list(root.parent.glob(".robomimic.partial-*")), "temporary build dir left behind"
 
 
+def test_robomimic_demo_numbers_with_gaps_convert_in_numeric_order(tmp_path):
+    """Filtered or merged robomimic files skip numbers; robomimic's loaders sort by the number, and so do we."""
+    numbers, lengths = [0, 1, 2, 10], [9, 12, 8, 11]
+    demos = {f"demo_{i}": robomimic_demo(n, seed=i) for i, n in zip(numbers, lengths)}
+    masks = {"train": ["demo_10", "demo_0", "demo_2"], "valid": ["demo_1"], "subset": ["demo_10"]}
+    src = write_robomimic(tmp_path / "gaps.hdf5", {k: demos[k] for k in ("demo_10", "demo_2", "demo_0", "demo_1")},
+                          masks=masks)  # fmt: skip
+    root = convert("robomimic", src, tmp_path / "out", "--images")
+    ds = load(root, "test/robomimic")
+    assert ds.num_episodes == 4 and len(ds) == sum(lengths)
+    index = 0
+    for ep, (number, length) in enumerate(zip(numbers, lengths)):
+        demo = demos[f"demo_{number}"]
+        for t in range(length):
+            item = ds[index]
+            assert int(item["episode_index"]) == ep and int(item["frame_index"]) == t
+            np.testing.assert_array_equal(item[F.ACTION_KEY].numpy(), demo["actions"][t].astype(np.float32))
+            check_image("images", to_hwc_uint8_float(item["observation.images.agentview"]),
+                        demo["obs/agentview_image"], t)  # fmt: skip
+            index += 1
+    assert json.loads((root / "meta/splits.json").read_text()) == {"train": [0, 2, 3], "valid": [1], "subset": [3]}
+    assert json.loads((root / "meta/source_demos.json").read_text()) == {"episodes": ["demo_0", "demo_1", "demo_2", "demo_10"]}
+    inits = np.load(root / "meta/init_states.npz")
+    np.testing.assert_array_equal(inits["episode_3"], demos["demo_10"]["states"][0])
+
+
 def test_pusht_every_frame_matches_source(pusht_converted, pusht_file):
     mode, root = pusht_converted
     ds = load(root, "test/pusht")

@@ -96,14 +96,9 @@ class RobomimicSource(Source):
             raise self._err(f"data/{bad[0]}", "unexpected group name; expected demo_<i> with i = 0, 1, 2, ...")
         if not names:
             raise self._err("data", "no demos; the dataset is empty")
-        # hdf5 lists keys lexicographically (demo_10 before demo_2): order by number instead.
+        # hdf5 lists keys lexicographically (demo_10 before demo_2): order by number instead, as robomimic's
+        # loaders do. Numbers may have gaps (filtered or merged files): episode k is the k-th demo in that order.
         numbers = sorted(int(n.split("_")[1]) for n in names)
-        for expected, got in enumerate(numbers):
-            if got != expected:
-                raise self._err(
-                    f"data/demo_{expected}",
-                    f"missing; demo names must be contiguous demo_0..demo_{len(numbers) - 1} (found demo_{got})",
-                )
         self.demo_names = [f"demo_{i}" for i in numbers]
 
         shapes = _expected_shapes()
@@ -179,7 +174,8 @@ class RobomimicSource(Source):
             num_episodes=len(self.demo_names),
             num_frames=self.total_frames,
             splits=self.splits,
-            extra_meta={"env_args": self.env_args},
+            # meta/source_demos.json: which demo of the source file each episode index is.
+            extra_meta={"env_args": self.env_args, "source_demos": {"episodes": self.demo_names}},
         )
 
     # ---- streaming ----
