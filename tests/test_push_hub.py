@@ -114,3 +114,60 @@ def test_push_of_a_directory_without_a_policy_is_one_clear_error(hub, tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().startswith("lerobot-dinov3 push: error:") and "no saved policy found" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def _truncate_weights(model: Path) -> str:
+    weights = model / "model.safetensors"
+    weights.write_bytes(weights.read_bytes()[: weights.stat().st_size // 2])
+    return "model.safetensors"
+
+
+def _nan_weight(model: Path) -> str:
+    from safetensors.torch import save_file
+
+    tensors = load_file(model / "model.safetensors")
+    key = sorted(k for k, v in tensors.items() if v.is_floating_point())[0]
+    tensors[key][0] = float("nan")
+    save_file(tensors, model / "model.safetensors")
+    return "NaN"
+
+
+def _drop_tensor(model: Path) -> str:
+    from safetensors.torch import save_file
+
+    tensors = load_file(model / "model.safetensors")
+    del tensors[sorted(tensors)[-1]]
+    save_file(tensors, model / "model.safetensors")
+    return "missing tensor"
+
+
+def _break_config(model: Path) -> str:
+    (model / "config.json").write_text((model / "config.json").read_text()[:-20])
+    return "config.json"
+
+
+def _drop_postprocessor(model: Path) -> str:
+    (model / "policy_postprocessor.json").unlink()
+    return "policy_postprocessor.json"
+
+
+def _break_normalizer_state(model: Path) -> str:
+    state = next(model.glob("policy_preprocessor_step_*_normalizer_processor.safetensors"))
+    state.write_bytes(b"\x00" * 16)
+    return state.name
+
+
+@pytest.mark.parametrize("damage", [_truncate_weights, _nan_weight, _drop_tensor, _break_config, _drop_postprocessor,
+                                    _break_normalizer_state])  # fmt: skip
+def test_push_refuses_a_corrupt_checkpoint_before_uploading_anything(hub, trained_run, tmp_path, damage):
+    import shutil
+
+    model = tmp_path / "policy"
+    shutil.copytree(trained_run / "checkpoints" / "last" / "pretrained_model", model)
+    expected = damage(model)
+    result = subprocess.run([lerobot_script("lerobot-dinov3"), "push", str(model), "--repo-id", "lab/corrupt"],
+                            capture_output=True, text=True, env=hub_env(hub), timeout=300)  # fmt: skip
+    assert result.returncode == 2, result.stderr[-2000:]
+    assert result.stderr.strip().startswith("lerobot-dinov3 push: error:") and expected in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not list(hub.hub.root.rglob("corrupt*")), "a repo was created for a refused push"

@@ -1,7 +1,8 @@
 """`lerobot-dinov3 push RUN_DIR --repo-id ID`: publish a trained policy with its model card and results.
 
 Works against the Hub or any Hub-compatible endpoint (`HF_ENDPOINT`, e.g. our local registry). The token
-comes from HF_TOKEN or `hf auth login` as usual and is never printed.
+comes from HF_TOKEN or `hf auth login` as usual and is never printed. The checkpoint is verified first
+(experiments/checkpoint_check.py): a torn or corrupt one is refused before anything is uploaded.
 """
 
 from __future__ import annotations
@@ -52,8 +53,11 @@ def push(run_dir: Path, repo_id: str, checkpoint: str = "last", private: bool = 
     from lerobot_dinov3.experiments.eval_results import find_eval_results
     from lerobot_dinov3.policy.model_card import build_model_card
 
+    from lerobot_dinov3.experiments.checkpoint_check import verify_pretrained_model
+
     run_dir = Path(run_dir)
     model_dir = find_pretrained_model(run_dir, checkpoint)
+    verify_pretrained_model(model_dir)  # before anything is uploaded
     config = PreTrainedConfig.from_pretrained(model_dir)
     steps, dataset = _training_facts(model_dir)
     results = find_eval_results(run_dir) if model_dir != run_dir else []
