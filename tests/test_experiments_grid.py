@@ -12,6 +12,7 @@ import argparse
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -388,3 +389,25 @@ def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path)
     assert sorted(p.name for p in (first / "training_state").iterdir()) == ["training_step.json"]
     assert (last / "training_state" / "optimizer_state.safetensors").is_file()
     assert (first / "pretrained_model" / "model.safetensors").is_file() and sorted(cell.checkpoints()) == [2, 4]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("damaged", ["pretrained_model/model.safetensors", "training_state/optimizer_state.safetensors"])
+def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
+    """A checkpoint whose files do not all load (a kill mid-save, a damaged copy) is deleted and the run
+    resumes from the one before; with none left it starts over."""
+    from lerobot_dinov3.experiments.grid_cli import resume_point
+
+    _, finished, _ = grid_runs
+    cell = C.Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
+    shutil.copytree(finished.train_dir, cell.train_dir, symlinks=True)
+    torn = cell.train_dir / "checkpoints" / f"{STEPS:06d}" / damaged
+    torn.write_bytes(torn.read_bytes()[: torn.stat().st_size // 3])
+    said = []
+    assert resume_point(cell, said.append) == cell.train_dir / "checkpoints" / f"{SAVE_EVERY:06d}"
+    assert sorted(cell.checkpoints()) == [SAVE_EVERY]  # `last` now names the previous checkpoint
+    assert not torn.parent.parent.exists() and len(said) == 1 and damaged.split("/")[-1] in said[0]
+
+    first = cell.train_dir / "checkpoints" / f"{SAVE_EVERY:06d}" / damaged
+    first.write_bytes(b"")
+    assert resume_point(cell, said.append) is None and cell.checkpoints() == {}

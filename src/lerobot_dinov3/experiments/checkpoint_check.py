@@ -86,3 +86,25 @@ def _check_processor(path: Path) -> None:
                 load_file(str(path.parent / state_file))
             except (SafetensorError, OSError) as err:
                 raise UserError(f"{path.parent / state_file}: processor state named by {path.name} does not load ({err})") from None
+
+
+def checkpoint_problem(checkpoint: Path) -> str | None:
+    """Why a lerobot-train checkpoint directory (`checkpoints/<step>/`) cannot be resumed from or
+    published, or None when it is whole: its policy as in `verify_pretrained_model`, and every file of its
+    `training_state/` (optimizer, scheduler, RNG state, step) loads."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    try:
+        verify_pretrained_model(checkpoint / "pretrained_model")
+    except UserError as err:
+        return str(err)
+    for path in sorted((checkpoint / "training_state").iterdir()):
+        try:
+            if path.suffix == ".safetensors":
+                load_file(str(path))
+            elif path.suffix == ".json":
+                json.loads(path.read_text())
+        except (SafetensorError, OSError, ValueError) as err:
+            return f"{path}: does not load ({type(err).__name__}: {err})"
+    return None

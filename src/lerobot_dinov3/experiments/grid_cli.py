@@ -332,6 +332,27 @@ def _first_error_line(log: Path, markers: tuple[str, ...] = ("Error", "error:"))
     return (hits[-1] if hits else (lines[-1] if lines else ""))[:500]
 
 
+def resume_point(cell: C.Cell, say) -> Path | None:
+    """The newest complete checkpoint whose files all load. A newer one that does not (torn by a kill
+    mid-save, or damaged since) is deleted and `checkpoints/last` pointed at the one before, which the
+    resumed run then continues from."""
+    from lerobot_dinov3.experiments.checkpoint_check import checkpoint_problem
+
+    checkpoints = cell.checkpoints()
+    while checkpoints:
+        step = max(checkpoints)
+        problem = checkpoint_problem(checkpoints[step])
+        if problem is None:
+            return checkpoints[step]
+        say(f"{cell.name}: checkpoint {step} is damaged ({problem}); resuming from the one before")
+        shutil.rmtree(checkpoints.pop(step))
+        last = cell.train_dir / "checkpoints" / "last"
+        last.unlink()
+        if checkpoints:
+            last.symlink_to(checkpoints[max(checkpoints)].name)
+    return None
+
+
 def train_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> tuple[str, str]:
     """Bring the cell's training to its final step. Returns (status, message); status '' means trained."""
     from lerobot_dinov3.experiments.logged_run import run_logged
@@ -342,7 +363,7 @@ def train_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> tupl
     if checkpoints and max(checkpoints) >= final:
         return "", ""
     log = cell.logs_dir / "train.log"
-    resume_from = checkpoints[max(checkpoints)] if checkpoints else None
+    resume_from = resume_point(cell, progress.write)
     if resume_from is None and cell.train_dir.exists():
         shutil.rmtree(cell.train_dir)  # killed before its first checkpoint: lerobot-train wants a fresh dir
     for partial in cell.partial_checkpoints():
