@@ -77,7 +77,7 @@ def main() -> None:
     from lerobot_dinov3.experiments.local_hub import LocalHubServer
 
     registry = out / "registry"
-    with LocalHubServer(registry) as hub:
+    with LocalHubServer(registry, tokens={"demo-local-token": ["demo"]}) as hub:
         env = {**os.environ, "HF_ENDPOINT": hub.url, "HF_HUB_DISABLE_XET": "1", "HF_TOKEN": "demo-local-token"}
         env.pop("HF_HUB_OFFLINE", None)
         cell = runs / "lift" / "resnet18" / "scratch"

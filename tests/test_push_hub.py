@@ -24,7 +24,7 @@ TOKEN = "hf_localtesttoken_0123456789abcdef"
 def hub(tmp_path):
     from lerobot_dinov3.experiments.local_hub import LocalHubServer
 
-    with LocalHubServer(tmp_path / "registry") as server:
+    with LocalHubServer(tmp_path / "registry", tokens={TOKEN: ["lab"]}) as server:
         yield server
 
 

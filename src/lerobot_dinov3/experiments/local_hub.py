@@ -6,10 +6,21 @@ basic transfer) and download files again (`hf_hub_download` / `from_pretrained`)
 against it unmodified with `HF_ENDPOINT=http://127.0.0.1:PORT` and `HF_HUB_DISABLE_XET=1`.
 
 Repositories live on disk under `root/<owner>/<name>/` (the files of `main`, plus `.commits.json`), LFS
-objects under `root/.lfs/<sha256>`. One branch (`main`) per repo; tags are recorded. Authorization headers
-are accepted but never stored or logged.
+objects under `root/.lfs/<sha256>`. One branch (`main`) per repo; tags are recorded.
 
-    python -m lerobot_dinov3.experiments.local_hub --root ./registry --port 8765
+What it protects:
+- Writes need a token (`Authorization: Bearer <token>`, what `huggingface_hub` sends from HF_TOKEN). The
+  operator gives each token the namespaces it may write (a JSON file or `LOCAL_HUB_TOKENS`:
+  `{"<token>": ["lab", "alice"]}`, `"*"` for all); a missing or unknown token gets 401, a token writing
+  outside its namespaces 403, both in the Hub's error shape. Reads are public unless `--private-reads`,
+  which asks any known token. Tokens are compared in constant time and never logged or stored elsewhere.
+- Every repo id, file path and LFS object id from a client is validated before it touches the disk:
+  repo ids are `owner/name` of safe characters, paths are relative, normalised and stay inside the repo
+  (no `..`, no absolute paths, no way through a symlink), object ids are sha256 hex digests.
+- Request bodies are size-limited (413 beyond), and the server binds to loopback unless told otherwise.
+What it does not: TLS, users and passwords, rate limits, or atomic multi-file commits against a kill.
+
+    python -m lerobot_dinov3.experiments.local_hub --root ./registry --port 8765 --tokens tokens.json
 """
 
 from __future__ import annotations
@@ -17,34 +28,118 @@ from __future__ import annotations
 import argparse
 import base64
 import hashlib
+import hmac
 import json
+import os
 import re
+import secrets
 import shutil
 import threading
 import time
 from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
-from pathlib import Path
-from urllib.parse import unquote, urlsplit
+from pathlib import Path, PurePosixPath
+from urllib.parse import parse_qs, unquote, urlsplit
 
 LFS_THRESHOLD = 10 * 1024 * 1024  # files above this go through LFS, as on the Hub
+MAX_JSON_BODY = 256 * 1024 * 1024  # commits carry regular files inline, base64-encoded
+MAX_LFS_OBJECT = 20 * 1024**3
 _REPO = r"(?P<repo>[^/]+/[^/]+)"
 _REV = r"(?P<rev>[^/?]+)"
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,95}")
+_SHA256 = re.compile(r"[0-9a-f]{64}")
+
+
+class Rejected(Exception):
+    """A request the registry refuses: HTTP status, message and the Hub's X-Error-Code."""
+
+    def __init__(self, status: int, message: str, code: str = "BadRequest"):
+        super().__init__(message)
+        self.status, self.code = status, code
+
+
+def safe_repo_id(repo: str) -> str:
+    parts = repo.split("/")
+    if len(parts) != 2 or not all(_NAME.fullmatch(p) and ".." not in p for p in parts):
+        raise Rejected(HTTPStatus.BAD_REQUEST, f"invalid repo id {repo!r}; expected owner/name of letters, digits, . _ -")
+    return repo
+
+
+def safe_relative_path(path: str) -> str:
+    """A client's file path as a normalised relative POSIX path that cannot leave its repo."""
+    pure = PurePosixPath(path)
+    if (not path or "\\" in path or "\0" in path or pure.is_absolute()
+            or any(part in ("", ".", "..") for part in path.split("/"))
+            or pure.parts[0].startswith((".commits", ".lfs"))):  # fmt: skip
+        raise Rejected(HTTPStatus.BAD_REQUEST, f"invalid file path {path!r}; expected a relative path inside the repo")
+    return pure.as_posix()
+
+
+def safe_oid(oid: str) -> str:
+    if not isinstance(oid, str) or not _SHA256.fullmatch(oid):
+        raise Rejected(HTTPStatus.BAD_REQUEST, f"invalid LFS object id {oid!r}; expected a sha256 hex digest")
+    return oid
+
+
+def load_tokens(path: str | Path | None = None) -> dict[str, list[str]]:
+    """token -> namespaces it may write, from a JSON file or the LOCAL_HUB_TOKENS variable."""
+    text = Path(path).read_text() if path else os.environ.get("LOCAL_HUB_TOKENS", "")
+    tokens = json.loads(text) if text.strip() else {}
+    if not isinstance(tokens, dict) or not all(isinstance(v, list) for v in tokens.values()):
+        raise ValueError('tokens must be a JSON object {"<token>": ["namespace", ...]}')
+    return tokens
 
 
 class LocalHub:
-    def __init__(self, root: str | Path):
+    def __init__(self, root: str | Path, tokens: dict[str, list[str]] | None = None, private_reads: bool = False):
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
         (self.root / ".lfs").mkdir(exist_ok=True)
         self.lock = threading.Lock()
+        self.tokens = dict(tokens or {})
+        self.private_reads = private_reads
+        self.uploads: dict[str, str] = {}  # one-time LFS upload ticket -> the object id it may write
+
+    # ---- access --------------------------------------------------------------------------------------
+
+    def namespaces(self, authorization: str | None) -> list[str] | None:
+        """The namespaces a request's bearer token may write, or None for no or an unknown token."""
+        if not authorization or not authorization.startswith("Bearer "):
+            return None
+        given = authorization[len("Bearer "):].strip().encode()
+        for token, spaces in self.tokens.items():
+            if hmac.compare_digest(given, token.encode()):
+                return spaces
+        return None
+
+    def check_write(self, authorization: str | None, repo: str) -> None:
+        spaces = self.namespaces(authorization)
+        if spaces is None:
+            raise Rejected(HTTPStatus.UNAUTHORIZED, "Invalid credentials: a write needs a token this registry knows",
+                           "Unauthorized")  # fmt: skip
+        if "*" not in spaces and repo.split("/")[0] not in spaces:
+            raise Rejected(HTTPStatus.FORBIDDEN, f"this token may not write to {repo.split('/')[0]!r}", "Forbidden")
+
+    def check_read(self, authorization: str | None) -> None:
+        if self.private_reads and self.namespaces(authorization) is None:
+            raise Rejected(HTTPStatus.UNAUTHORIZED, "Invalid credentials: this registry's reads need a token",
+                           "Unauthorized")  # fmt: skip
 
     # ---- storage -----------------------------------------------------------------------------------
 
     def repo_dir(self, repo: str) -> Path:
-        if ".." in repo or repo.startswith("."):
-            raise KeyError(repo)
-        return self.root / repo
+        return self.root / safe_repo_id(repo)
+
+    def file_path(self, repo: str, path: str) -> Path:
+        """Where a repo's file lives; never outside the repo, even through a symlink."""
+        base = self.repo_dir(repo)
+        target = base / safe_relative_path(path)
+        if not target.resolve().is_relative_to(base.resolve()):
+            raise Rejected(HTTPStatus.BAD_REQUEST, f"invalid file path {path!r}: it leaves the repo")
+        return target
+
+    def lfs_object(self, oid: str) -> Path:
+        return self.root / ".lfs" / safe_oid(oid)
 
     def commits(self, repo: str) -> list[dict]:
         path = self.repo_dir(repo) / ".commits.json"
@@ -64,16 +159,16 @@ class LocalHub:
 
     def commit(self, repo: str, operations: list[dict], summary: str) -> str:
         base = self.repo_dir(repo)
+        targets = [self.file_path(repo, op["path"]) for op in operations]  # all validated before any write
         with self.lock:
-            for op in operations:
-                target = base / op["path"]
+            for op, target in zip(operations, targets):
                 if op["kind"] == "delete":
                     target.unlink(missing_ok=True)
                     continue
                 target.parent.mkdir(parents=True, exist_ok=True)
                 tmp = target.with_name(target.name + ".partial")
                 if op["kind"] == "lfs":
-                    shutil.copyfile(self.root / ".lfs" / op["oid"], tmp)
+                    shutil.copyfile(self.lfs_object(op["oid"]), tmp)
                 else:
                     tmp.write_bytes(op["content"])
                 tmp.replace(target)
@@ -119,18 +214,37 @@ class _Handler(BaseHTTPRequestHandler):
     def _not_found(self, what: str):
         self._send(HTTPStatus.NOT_FOUND, {"error": f"{what} not found"}, headers={"X-Error-Code": "EntryNotFound"})
 
-    def _route(self, routes):
+    def _route(self, routes, write: bool = False):
         # One handler instance serves every request of a keep-alive connection: reset per request.
         self._cached_body = None
-        path = unquote(urlsplit(self.path).path)
+        split = urlsplit(self.path)
+        path = unquote(split.path)
+        self._query = parse_qs(split.query)
         try:
+            length = int(self.headers.get("Content-Length") or 0)
+            limit = MAX_LFS_OBJECT if path.startswith("/.lfs-upload/") else MAX_JSON_BODY
+            if length < 0 or length > limit:
+                self.close_connection = True  # the body is not read
+                raise Rejected(HTTPStatus.REQUEST_ENTITY_TOO_LARGE, f"request body of {length} bytes exceeds {limit}")
             for pattern, handler in routes:
                 match = re.fullmatch(pattern, path)
                 if match:
-                    return handler(**match.groupdict())
+                    groups = match.groupdict()
+                    if "repo" in groups:
+                        safe_repo_id(groups["repo"])
+                        if write:
+                            self.hub.check_write(self.headers.get("Authorization"), groups["repo"])
+                    if not write:
+                        self.hub.check_read(self.headers.get("Authorization"))
+                    return handler(**groups)
             self._body()
             return self._not_found(path)
-        except (KeyError, ValueError) as err:
+        except Rejected as err:
+            if not self.close_connection:
+                self._body()
+            return self._send(err.status, {"error": str(err)}, headers={"X-Error-Code": err.code,
+                                                                         "X-Error-Message": str(err)})  # fmt: skip
+        except (KeyError, ValueError, TypeError) as err:
             self._body()
             return self._send(HTTPStatus.BAD_REQUEST, {"error": f"bad request: {type(err).__name__}: {err}"})
 
@@ -144,10 +258,11 @@ class _Handler(BaseHTTPRequestHandler):
             (rf"/{_REPO}\.git/info/lfs/objects/batch", self._lfs_batch),
             (rf"/api/models/{_REPO}/commit/{_REV}", self._commit),
             (rf"/api/models/{_REPO}/tag/{_REV}", self._tag),
-        ])  # fmt: skip
+        ], write=True)  # fmt: skip
 
     def do_PUT(self):  # noqa: N802
-        self._route([(r"/\.lfs-upload/(?P<oid>[0-9a-f]{64})", self._lfs_put)])
+        # Authorised by the one-time ticket the (authorised) LFS batch call handed out for this object.
+        self._route([(r"/\.lfs-upload/(?P<oid>[0-9a-f]{64})", self._lfs_put)], write=True)
 
     def do_GET(self):  # noqa: N802
         self._route([
@@ -163,7 +278,10 @@ class _Handler(BaseHTTPRequestHandler):
 
     def _create_repo(self):
         payload = json.loads(self._body() or b"{}")
-        repo = f"{payload.get('organization') or 'user'}/{payload['name']}"
+        name = str(payload["name"])
+        owner, _, name = name.rpartition("/") if "/" in name else (payload.get("organization") or "user", "", name)
+        repo = safe_repo_id(f"{owner}/{name}")
+        self.hub.check_write(self.headers.get("Authorization"), repo)
         self.hub.create(repo)
         self._send(HTTPStatus.OK, {"url": f"{self.server.url}/{repo}", "name": repo, "id": repo})
 
@@ -186,18 +304,31 @@ class _Handler(BaseHTTPRequestHandler):
         request = json.loads(self._body())
         objects = []
         for obj in request["objects"]:
-            entry = {"oid": obj["oid"], "size": obj["size"], "authenticated": True}
-            if not (self.hub.root / ".lfs" / obj["oid"]).exists():
-                entry["actions"] = {"upload": {"href": f"{self.server.url}/.lfs-upload/{obj['oid']}", "header": {}}}
+            oid = safe_oid(obj["oid"])
+            entry = {"oid": oid, "size": obj["size"], "authenticated": True}
+            if not self.hub.lfs_object(oid).exists():
+                ticket = secrets.token_urlsafe(24)
+                with self.hub.lock:
+                    self.hub.uploads[ticket] = oid
+                entry["actions"] = {"upload": {"href": f"{self.server.url}/.lfs-upload/{oid}?ticket={ticket}",
+                                               "header": {}}}  # fmt: skip
             objects.append(entry)
         self._send(HTTPStatus.OK, {"transfer": "basic", "objects": objects},
                    headers={"Content-Type": "application/vnd.git-lfs+json"})  # fmt: skip
 
     def _lfs_put(self, oid: str):
+        ticket = (self._query.get("ticket") or [""])[0]
+        with self.hub.lock:
+            allowed = self.hub.uploads.get(ticket) == oid
+        if not allowed:
+            self.close_connection = True
+            raise Rejected(HTTPStatus.UNAUTHORIZED, "LFS upload without a valid ticket from the batch API", "Unauthorized")
         data = self._body()
         if hashlib.sha256(data).hexdigest() != oid:
             return self._send(HTTPStatus.BAD_REQUEST, {"error": "sha256 mismatch"})
-        target = self.hub.root / ".lfs" / oid
+        with self.hub.lock:
+            self.hub.uploads.pop(ticket, None)
+        target = self.hub.lfs_object(oid)
         tmp = target.with_suffix(".partial")
         tmp.write_bytes(data)
         tmp.replace(target)
@@ -217,7 +348,7 @@ class _Handler(BaseHTTPRequestHandler):
             elif key == "file":
                 operations.append({"kind": "file", "path": value["path"], "content": base64.b64decode(value["content"])})
             elif key == "lfsFile":
-                if not (self.hub.root / ".lfs" / value["oid"]).exists():
+                if not self.hub.lfs_object(value["oid"]).exists():
                     return self._send(HTTPStatus.BAD_REQUEST, {"error": f"LFS object for {value['path']} missing"})
                 operations.append({"kind": "lfs", "path": value["path"], "oid": value["oid"]})
             elif key in ("deletedFile", "deletedFolder"):
@@ -248,13 +379,13 @@ class _Handler(BaseHTTPRequestHandler):
     def _tree(self, repo: str, rev: str, sub: str | None = None):
         if not self.hub.repo_dir(repo).is_dir():
             return self._not_found(f"repository {repo}")
-        prefix = (sub or "").strip("/")
+        prefix = safe_relative_path(sub.strip("/")) if sub and sub.strip("/") else ""
         entries = [self._entry(repo, p) for p in self.hub.files(repo)]
         self._send(HTTPStatus.OK, [e for e in entries if e["path"].startswith(prefix)])
 
     def _resolve(self, repo: str, rev: str, file: str):
         base = self.hub.repo_dir(repo)
-        path = base / file
+        path = self.hub.file_path(repo, file)
         if not base.is_dir() or not path.is_file() or path.name.startswith(".commits"):
             return self._not_found(f"{repo}/{file}")
         headers = {"X-Repo-Commit": self.hub.head(repo), "Content-Type": "application/octet-stream"}
@@ -292,13 +423,14 @@ def _git_blob_oid(path: Path) -> str:
 class LocalHubServer:
     """`with LocalHubServer(root) as hub: ...` serves on 127.0.0.1 in a background thread; `hub.url`."""
 
-    def __init__(self, root: str | Path, port: int = 0, verbose: bool = False):
-        self.hub = LocalHub(root)
+    def __init__(self, root: str | Path, port: int = 0, verbose: bool = False,
+                 tokens: dict[str, list[str]] | None = None, private_reads: bool = False, host: str = "127.0.0.1"):  # fmt: skip
+        self.hub = LocalHub(root, tokens, private_reads)
         handler = type("Handler", (_Handler,), {"hub": self.hub})
-        self.httpd = ThreadingHTTPServer(("127.0.0.1", port), handler)
+        self.httpd = ThreadingHTTPServer((host, port), handler)
         self.httpd.daemon_threads = True
         self.httpd.verbose = verbose
-        self.url = f"http://127.0.0.1:{self.httpd.server_address[1]}"
+        self.url = f"http://{host}:{self.httpd.server_address[1]}"
         self.httpd.url = self.url
         self.thread = threading.Thread(target=self.httpd.serve_forever, daemon=True)
 
@@ -315,9 +447,18 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--root", required=True, help="directory that stores the repositories")
     parser.add_argument("--port", type=int, default=8765)
+    parser.add_argument("--host", default="127.0.0.1", help="interface to bind (default loopback only)")
+    parser.add_argument("--tokens", help='JSON file {"<token>": ["namespace", ...]} (default: $LOCAL_HUB_TOKENS)')
+    parser.add_argument("--private-reads", action="store_true", help="reads need a known token too")
     parser.add_argument("--verbose", action="store_true", help="log request lines (never headers)")
     args = parser.parse_args(argv)
-    server = LocalHubServer(args.root, args.port, args.verbose)
+    try:
+        tokens = load_tokens(args.tokens)
+    except (OSError, ValueError) as err:
+        parser.error(f"--tokens {args.tokens or '$LOCAL_HUB_TOKENS'}: {err}")
+    if not tokens:
+        print("No tokens given (--tokens or LOCAL_HUB_TOKENS): the registry is read-only.", flush=True)
+    server = LocalHubServer(args.root, args.port, args.verbose, tokens, args.private_reads, args.host)
     print(f"Local Hub serving {Path(args.root).resolve()} at {server.url}", flush=True)
     print(f"Use it with: export HF_ENDPOINT={server.url} HF_HUB_DISABLE_XET=1", flush=True)
     try:

@@ -1,0 +1,204 @@
+"""The local registry against hostile clients: raw HTTP and the real `huggingface_hub` client, with
+traversal in repo ids, paths and LFS object ids, absolute paths, symlinks, oversized bodies, and missing,
+wrong and other-namespace tokens. Each case: the expected status, nothing written outside the root, and
+the repo's files unchanged."""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+import http.client
+import json
+import subprocess
+import sys
+from urllib.parse import quote
+
+import pytest
+
+from conftest import subprocess_env
+
+LAB = "hf_lab_token_0123456789abcdef"
+OTHER = "hf_other_token_0123456789abcdef"
+
+
+@pytest.fixture
+def hub(tmp_path):
+    from lerobot_dinov3.experiments.local_hub import LocalHubServer
+
+    root = tmp_path / "registry"
+    with LocalHubServer(root, tokens={LAB: ["lab"], OTHER: ["other"]}) as server:
+        server.outside = tmp_path / "outside.txt"
+        server.outside.write_text("precious")
+        assert _request(server, "POST", "/api/repos/create", {"name": "model", "organization": "lab"}, LAB)[0] == 200
+        assert _commit(server, "lab/model", [("config.json", b"{}")], LAB)[0] == 200
+        yield server
+
+
+def _request(hub, method: str, path: str, payload=None, token: str | None = None, body: bytes | None = None,
+             headers: dict | None = None):  # fmt: skip
+    conn = http.client.HTTPConnection(hub.url.removeprefix("http://"), timeout=30)
+    data = body if body is not None else (json.dumps(payload).encode() if payload is not None else b"")
+    sent = {"Content-Length": str(len(data)), **(headers or {})}
+    if token:
+        sent["Authorization"] = f"Bearer {token}"
+    conn.request(method, path, body=data, headers=sent)
+    response = conn.getresponse()
+    result = response.status, response.read(), dict(response.getheaders())
+    conn.close()
+    return result
+
+
+def _commit(hub, repo: str, files: list[tuple[str, bytes]], token: str | None, lfs: list[tuple[str, str]] = ()):
+    lines = [{"key": "header", "value": {"summary": "test"}}]
+    lines += [{"key": "file", "value": {"path": p, "content": base64.b64encode(c).decode(), "encoding": "base64"}}
+              for p, c in files]  # fmt: skip
+    lines += [{"key": "lfsFile", "value": {"path": p, "oid": oid, "algo": "sha256"}} for p, oid in lfs]
+    body = "\n".join(json.dumps(line) for line in lines).encode()
+    return _request(hub, "POST", f"/api/models/{repo}/commit/main", token=token, body=body)
+
+
+def _repo_files(hub) -> dict[str, bytes]:
+    base = hub.hub.root / "lab" / "model"
+    return {p.relative_to(base).as_posix(): p.read_bytes() for p in base.rglob("*") if p.is_file()
+            and not p.name.startswith(".commits")}  # fmt: skip
+
+
+def _nothing_outside(hub) -> None:
+    assert hub.outside.read_text() == "precious"
+    assert sorted(p.name for p in hub.outside.parent.iterdir()) == ["outside.txt", "registry"]
+
+
+@pytest.mark.parametrize("path", ["../../outside.txt", "../x", "/etc/evil", "a/../../../x", "a\\..\\..\\x",
+                                  ".commits.json", ".lfs/abc", "", "a//b", "./a"])  # fmt: skip
+def test_commit_paths_that_leave_the_repo_are_rejected(hub, path):
+    before = _repo_files(hub)
+    status, body, headers = _commit(hub, "lab/model", [(path, b"owned")], LAB)
+    assert status == 400 and "invalid file path" in json.loads(body)["error"]
+    assert _repo_files(hub) == before
+    _nothing_outside(hub)
+
+
+def test_a_bad_path_anywhere_in_a_commit_writes_nothing(hub):
+    before = _repo_files(hub)
+    status, _, _ = _commit(hub, "lab/model", [("fine.txt", b"x"), ("../../outside.txt", b"owned")], LAB)
+    assert status == 400 and _repo_files(hub) == before
+
+
+def test_deleting_outside_the_repo_is_rejected(hub):
+    body = "\n".join(json.dumps(line) for line in [{"key": "header", "value": {"summary": "x"}},
+                                                    {"key": "deletedFile", "value": {"path": "../../outside.txt"}}])  # fmt: skip
+    status, _, _ = _request(hub, "POST", "/api/models/lab/model/commit/main", token=LAB, body=body.encode())
+    assert status == 400
+    _nothing_outside(hub)
+
+
+def test_a_symlink_in_the_repo_cannot_lead_outside(hub):
+    (hub.hub.root / "lab" / "model" / "link").symlink_to(hub.outside.parent)
+    status, _, _ = _commit(hub, "lab/model", [("link/outside.txt", b"owned")], LAB)
+    assert status == 400
+    status, _, _ = _request(hub, "GET", "/lab/model/resolve/main/link/outside.txt")
+    assert status == 400
+    _nothing_outside(hub)
+
+
+@pytest.mark.parametrize("path", ["/lab/model/resolve/main/../../../outside.txt",
+                                  "/lab/model/resolve/main/" + quote("../../../outside.txt", safe=""),
+                                  "/lab/model/resolve/main/%2e%2e/%2e%2e/%2e%2e/outside.txt",
+                                  "/lab/model/resolve/main//etc/passwd"])  # fmt: skip
+def test_downloads_never_serve_files_outside_the_repo(hub, path):
+    status, body, _ = _request(hub, "GET", path)
+    assert status in (400, 404) and b"precious" not in body
+
+
+@pytest.mark.parametrize("repo", ["lab/..", "..%2F..", "lab/.hidden"])
+def test_repo_ids_are_validated(hub, repo):
+    status, _, _ = _request(hub, "POST", f"/api/models/{repo}/commit/main", token=LAB, body=b"")
+    assert status in (400, 404)
+    status, _, _ = _request(hub, "POST", "/api/repos/create", {"name": "..", "organization": "lab"}, LAB)
+    assert status == 400
+    _nothing_outside(hub)
+
+
+@pytest.mark.parametrize("oid", ["../../outside.txt", "ABC", "0" * 63, "g" * 64])
+def test_lfs_object_ids_must_be_sha256_digests(hub, oid):
+    status, _, _ = _request(hub, "POST", "/lab/model.git/info/lfs/objects/batch",
+                            {"operation": "upload", "objects": [{"oid": oid, "size": 3}]}, LAB)  # fmt: skip
+    assert status == 400
+    status, _, _ = _commit(hub, "lab/model", [], LAB, lfs=[("weights.bin", oid)])
+    assert status == 400
+    _nothing_outside(hub)
+
+
+def test_lfs_uploads_need_the_ticket_the_batch_call_hands_out(hub):
+    data = b"weights" * 100
+    oid = hashlib.sha256(data).hexdigest()
+    status, _, _ = _request(hub, "PUT", f"/.lfs-upload/{oid}", body=data)
+    assert status == 401 and not (hub.hub.root / ".lfs" / oid).exists()
+    status, body, _ = _request(hub, "POST", "/lab/model.git/info/lfs/objects/batch",
+                               {"operation": "upload", "objects": [{"oid": oid, "size": len(data)}]}, LAB)  # fmt: skip
+    href = json.loads(body)["objects"][0]["actions"]["upload"]["href"]
+    status, _, _ = _request(hub, "PUT", href.removeprefix(hub.url), body=data)
+    assert status == 200 and (hub.hub.root / ".lfs" / oid).read_bytes() == data
+    status, _, _ = _request(hub, "PUT", href.removeprefix(hub.url), body=data)  # one use only
+    assert status == 401
+
+
+@pytest.mark.parametrize(("token", "status"), [(None, 401), ("hf_made_up_token", 401), (OTHER, 403)])
+def test_writes_need_a_token_for_the_namespace(hub, token, status):
+    before = _repo_files(hub)
+    got, body, headers = _commit(hub, "lab/model", [("config.json", b"overwritten")], token)
+    assert got == status and headers["X-Error-Code"] in ("Unauthorized", "Forbidden")
+    assert "error" in json.loads(body)
+    assert _request(hub, "POST", "/api/repos/create", {"name": "new", "organization": "lab"}, token)[0] == status
+    assert _repo_files(hub) == before and not (hub.hub.root / "lab" / "new").exists()
+    assert _request(hub, "GET", "/lab/model/resolve/main/config.json")[0] == 200  # reads stay public
+
+
+def test_oversized_bodies_are_refused_unread(hub):
+    from lerobot_dinov3.experiments import local_hub
+
+    status, _, _ = _request(hub, "POST", "/api/models/lab/model/commit/main", token=LAB, body=b"",
+                            headers={"Content-Length": str(local_hub.MAX_JSON_BODY + 1)})  # fmt: skip
+    assert status == 413
+
+
+def test_private_reads_need_a_known_token(tmp_path):
+    from lerobot_dinov3.experiments.local_hub import LocalHubServer
+
+    with LocalHubServer(tmp_path / "registry", tokens={LAB: ["lab"]}, private_reads=True) as hub:
+        assert _request(hub, "POST", "/api/repos/create", {"name": "model", "organization": "lab"}, LAB)[0] == 200
+        assert _request(hub, "GET", "/api/models/lab/model")[0] == 401
+        assert _request(hub, "GET", "/api/models/lab/model", token="hf_wrong")[0] == 401
+        assert _request(hub, "GET", "/api/models/lab/model", token=LAB)[0] == 200
+
+
+def test_the_real_client_shows_its_usual_errors_for_bad_tokens(hub, tmp_path):
+    (tmp_path / "up").mkdir()
+    (tmp_path / "up" / "file.txt").write_text("hello")
+    code = ("import sys; from huggingface_hub import HfApi; from huggingface_hub.errors import HfHubHTTPError\n"
+            "try:\n"
+            f"    HfApi().upload_folder(repo_id='lab/model', folder_path={str(tmp_path / 'up')!r})\n"
+            "except HfHubHTTPError as err:\n"
+            "    print('status', err.response.status_code); sys.exit(3)\n")  # fmt: skip
+    for token, status in ((OTHER, 403), ("hf_made_up_token", 401), (LAB, None)):
+        env = subprocess_env(HF_ENDPOINT=hub.url, HF_HUB_DISABLE_XET="1", HF_TOKEN=token)
+        env.pop("HF_HUB_OFFLINE")
+        result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+        if status is None:
+            assert result.returncode == 0, result.stderr[-2000:]
+            assert (hub.hub.root / "lab" / "model" / "file.txt").read_text() == "hello"
+        else:
+            assert result.returncode == 3 and f"status {status}" in result.stdout, result.stderr[-2000:]
+            assert token not in result.stderr + result.stdout  # the client never echoes it; neither do we
+
+
+def test_tokens_load_from_a_file_or_the_environment(tmp_path, monkeypatch):
+    from lerobot_dinov3.experiments.local_hub import load_tokens
+
+    (tmp_path / "tokens.json").write_text(json.dumps({LAB: ["lab"]}))
+    assert load_tokens(tmp_path / "tokens.json") == {LAB: ["lab"]}
+    monkeypatch.setenv("LOCAL_HUB_TOKENS", json.dumps({OTHER: ["*"]}))
+    assert load_tokens() == {OTHER: ["*"]}
+    (tmp_path / "bad.json").write_text('["not", "a", "mapping"]')
+    with pytest.raises(ValueError, match="JSON object"):
+        load_tokens(tmp_path / "bad.json")
