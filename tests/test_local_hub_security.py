@@ -58,9 +58,9 @@ def _commit(hub, repo: str, files: list[tuple[str, bytes]], token: str | None, l
 
 
 def _repo_files(hub) -> dict[str, bytes]:
-    base = hub.hub.root / "lab" / "model"
-    return {p.relative_to(base).as_posix(): p.read_bytes() for p in base.rglob("*") if p.is_file()
-            and not p.name.startswith(".commits")}  # fmt: skip
+    """The current revision as a client downloads it."""
+    _, tree = hub.hub.snapshot("lab/model")
+    return {p.relative_to(tree).as_posix(): p.read_bytes() for p in hub.hub.files(tree)}
 
 
 def _nothing_outside(hub) -> None:
@@ -93,12 +93,13 @@ def test_deleting_outside_the_repo_is_rejected(hub):
 
 
 def test_a_symlink_in_the_repo_cannot_lead_outside(hub):
-    (hub.hub.root / "lab" / "model" / "link").symlink_to(hub.outside.parent)
-    status, _, _ = _commit(hub, "lab/model", [("link/outside.txt", b"owned")], LAB)
-    assert status == 400
-    status, _, _ = _request(hub, "GET", "/lab/model/resolve/main/link/outside.txt")
-    assert status == 400
+    (hub.hub.snapshot("lab/model")[1] / "link").symlink_to(hub.outside.parent)  # planted on the server's disk
+    status, body, _ = _request(hub, "GET", "/lab/model/resolve/main/link/outside.txt")
+    assert status == 400 and b"precious" not in body
+    # A commit through it writes a file of the repo's own: the new revision does not carry the symlink.
+    _commit(hub, "lab/model", [("link/outside.txt", b"owned")], LAB)
     _nothing_outside(hub)
+    assert b"precious" not in _request(hub, "GET", "/lab/model/resolve/main/link/outside.txt")[1]
 
 
 @pytest.mark.parametrize("path", ["/lab/model/resolve/main/../../../outside.txt",
@@ -186,7 +187,7 @@ def test_the_real_client_shows_its_usual_errors_for_bad_tokens(hub, tmp_path):
         result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
         if status is None:
             assert result.returncode == 0, result.stderr[-2000:]
-            assert (hub.hub.root / "lab" / "model" / "file.txt").read_text() == "hello"
+            assert _repo_files(hub)["file.txt"] == b"hello"
         else:
             assert result.returncode == 3 and f"status {status}" in result.stdout, result.stderr[-2000:]
             assert token not in result.stderr + result.stdout  # the client never echoes it; neither do we
@@ -202,3 +203,57 @@ def test_tokens_load_from_a_file_or_the_environment(tmp_path, monkeypatch):
     (tmp_path / "bad.json").write_text('["not", "a", "mapping"]')
     with pytest.raises(ValueError, match="JSON object"):
         load_tokens(tmp_path / "bad.json")
+
+
+def test_readers_see_one_revision_or_the_next_never_a_mix(hub):
+    """Commits rewrite a.txt and b.txt together; a tree listing taken at any moment shows them equal."""
+    import threading
+
+    stop, mixed, seen = threading.Event(), [], set()
+
+    def read() -> None:
+        while not stop.is_set():
+            status, body, _ = _request(hub, "GET", "/api/models/lab/model/tree/main")
+            entries = {e["path"]: e["oid"] for e in json.loads(body)} if status == 200 else {}
+            if "a.txt" in entries:
+                seen.add(entries["a.txt"])
+                if entries["a.txt"] != entries.get("b.txt"):
+                    mixed.append(entries)
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    try:
+        for i in range(30):
+            content = f"version {i}".encode() * 1000
+            assert _commit(hub, "lab/model", [("a.txt", content), ("b.txt", content)], LAB)[0] == 200
+    finally:
+        stop.set()
+        reader.join()
+    assert not mixed and len(seen) > 1
+
+
+def test_a_commit_killed_midway_leaves_the_previous_revision(hub, monkeypatch):
+    from lerobot_dinov3.experiments import local_hub
+
+    before = _repo_files(hub)
+    head = hub.hub.head("lab/model")
+    writes, original = [], local_hub.Path.write_bytes
+
+    def dies_on_second_file(self, data):
+        writes.append(self)
+        if len(writes) == 2:
+            raise KeyboardInterrupt("killed")  # what a kill mid-commit leaves: the first file written, no more
+        return original(self, data)
+
+    monkeypatch.setattr(local_hub.Path, "write_bytes", dies_on_second_file)
+    with pytest.raises(KeyboardInterrupt):
+        hub.hub.commit("lab/model", [{"kind": "file", "path": "config.json", "content": b"new"},
+                                      {"kind": "file", "path": "other.json", "content": b"new"}], "dies")  # fmt: skip
+    monkeypatch.undo()
+    assert _repo_files(hub) == before and hub.hub.head("lab/model") == head
+    status, body, _ = _request(hub, "GET", "/lab/model/resolve/main/config.json")
+    assert status == 200 and body == before["config.json"]
+    # the next commit clears what the killed one left and goes through
+    assert _commit(hub, "lab/model", [("config.json", b"after")], LAB)[0] == 200
+    assert _repo_files(hub)["config.json"] == b"after"
+    assert not list((hub.hub.root / "lab" / "model" / ".revisions").glob("*.partial"))

@@ -69,7 +69,7 @@ def test_push_command_round_trips_bit_identical_weights(hub, trained_run, tmp_pa
                           capture_output=True, text=True, env=hub_env(hub), timeout=300)  # fmt: skip
     assert push.returncode == 0, push.stderr[-3000:]
     assert f"{hub.url}/lab/dinov3-lift" in push.stdout
-    repo = hub.hub.root / "lab" / "dinov3-lift"
+    _, repo = hub.hub.snapshot("lab/dinov3-lift")  # the current revision
     assert any(p.stat().st_size > 10 * 1024 * 1024 for p in (hub.hub.root / ".lfs").iterdir())  # via LFS
     card = (repo / "README.md").read_text()
     assert "| vision encoder | `resnet18` |" in card and "| encoder regime | `scratch` |" in card
@@ -96,7 +96,7 @@ def test_lerobot_train_push_to_hub_against_a_custom_endpoint(hub, tiny_dataset, 
     result = subprocess.run(cmd, capture_output=True, text=True, env=hub_env(hub), timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert TOKEN not in result.stdout + result.stderr
-    repo = hub.hub.root / "lab" / "pushed-by-train"
+    _, repo = hub.hub.snapshot("lab/pushed-by-train")
     assert {"README.md", "config.json", "model.safetensors", "policy_preprocessor.json"} <= {
         p.name for p in repo.iterdir()
     }

@@ -18,7 +18,9 @@ What it protects:
   repo ids are `owner/name` of safe characters, paths are relative, normalised and stay inside the repo
   (no `..`, no absolute paths, no way through a symlink), object ids are sha256 hex digests.
 - Request bodies are size-limited (413 beyond), and the server binds to loopback unless told otherwise.
-What it does not: TLS, users and passwords, rate limits, or atomic multi-file commits against a kill.
+- A commit is atomic: it is built as a new revision (hard links to the unchanged files) and made current
+  by one rename, so readers see the old revision or the new one, and a kill mid-commit leaves the old one.
+What it does not: TLS, users and passwords, rate limits.
 
     python -m lerobot_dinov3.experiments.local_hub --root ./registry --port 8765 --tokens tokens.json
 """
@@ -130,13 +132,32 @@ class LocalHub:
     def repo_dir(self, repo: str) -> Path:
         return self.root / safe_repo_id(repo)
 
-    def file_path(self, repo: str, path: str) -> Path:
-        """Where a repo's file lives; never outside the repo, even through a symlink."""
+    def snapshot(self, repo: str) -> tuple[str, Path]:
+        """(commit id, directory of its files) of the repo's current revision, read once per request: a
+        commit builds a new revision beside it and then swaps `.head` in one rename, so a reader sees the
+        old revision or the new one, never a mix, and a kill mid-commit leaves the old one in place."""
         base = self.repo_dir(repo)
-        target = base / safe_relative_path(path)
-        if not target.resolve().is_relative_to(base.resolve()):
+        head = base / ".head"
+        if head.is_symlink():
+            tree = base / os.readlink(head)
+            return tree.name, tree
+        commits = self.commits(repo)  # a registry written before revisions: files in the repo dir itself
+        return (commits[-1]["oid"] if commits else "0" * 40), base
+
+    @staticmethod
+    def file_in(tree: Path, path: str) -> Path:
+        """Where a revision's file lives; never outside it, even through a symlink."""
+        target = tree / safe_relative_path(path)
+        if not target.resolve().is_relative_to(tree.resolve()):
             raise Rejected(HTTPStatus.BAD_REQUEST, f"invalid file path {path!r}: it leaves the repo")
         return target
+
+    @staticmethod
+    def files(tree: Path) -> list[Path]:
+        """A revision's files; nothing reached through a symlink, nothing of the repo's own bookkeeping."""
+        inside = tree.resolve()
+        return sorted(p for p in tree.rglob("*") if p.is_file() and not p.is_symlink()
+                      and not p.relative_to(tree).parts[0].startswith(".") and p.resolve().is_relative_to(inside))  # fmt: skip
 
     def lfs_object(self, oid: str) -> Path:
         return self.root / ".lfs" / safe_oid(oid)
@@ -146,12 +167,7 @@ class LocalHub:
         return json.loads(path.read_text()) if path.exists() else []
 
     def head(self, repo: str) -> str:
-        commits = self.commits(repo)
-        return commits[-1]["oid"] if commits else "0" * 40
-
-    def files(self, repo: str) -> list[Path]:
-        base = self.repo_dir(repo)
-        return sorted(p for p in base.rglob("*") if p.is_file() and not p.name.startswith(".commits"))
+        return self.snapshot(repo)[0]
 
     def create(self, repo: str) -> None:
         with self.lock:
@@ -159,11 +175,28 @@ class LocalHub:
 
     def commit(self, repo: str, operations: list[dict], summary: str) -> str:
         base = self.repo_dir(repo)
-        targets = [self.file_path(repo, op["path"]) for op in operations]  # all validated before any write
+        for op in operations:  # every path validated before anything is written
+            safe_relative_path(op["path"])
         with self.lock:
-            for op, target in zip(operations, targets):
+            _, old = self.snapshot(repo)
+            commits = self.commits(repo)
+            oid = hashlib.sha1(f"{repo}{len(commits)}{summary}{time.time_ns()}".encode()).hexdigest()
+            revisions = base / ".revisions"
+            for stale in revisions.glob("*.partial") if revisions.is_dir() else ():
+                shutil.rmtree(stale)  # left by a commit that was killed
+            partial = revisions / f"{oid}.partial"
+            partial.mkdir(parents=True)
+            for path in self.files(old):  # hard links: files are only ever replaced, never changed in place
+                link = partial / path.relative_to(old)
+                link.parent.mkdir(parents=True, exist_ok=True)
+                os.link(path, link)
+            for op in operations:
+                target = self.file_in(partial, op["path"])
                 if op["kind"] == "delete":
-                    target.unlink(missing_ok=True)
+                    if target.is_dir():
+                        shutil.rmtree(target)
+                    else:
+                        target.unlink(missing_ok=True)
                     continue
                 target.parent.mkdir(parents=True, exist_ok=True)
                 tmp = target.with_name(target.name + ".partial")
@@ -172,11 +205,20 @@ class LocalHub:
                 else:
                     tmp.write_bytes(op["content"])
                 tmp.replace(target)
-            commits = self.commits(repo)
-            oid = hashlib.sha1(f"{repo}{len(commits)}{summary}{time.time_ns()}".encode()).hexdigest()
-            commits.append({"oid": oid, "summary": summary, "time": time.time()})
-            (base / ".commits.json").write_text(json.dumps(commits, indent=1))
+            tree = partial.rename(revisions / oid)
+            _atomic_write(base / ".commits.json", json.dumps([*commits, {"oid": oid, "summary": summary,
+                                                                         "time": time.time()}], indent=1))  # fmt: skip
+            new_head = base / ".head.partial"
+            new_head.unlink(missing_ok=True)
+            new_head.symlink_to(tree.relative_to(base))
+            new_head.replace(base / ".head")  # the switch readers see
         return oid
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(text)
+    tmp.replace(path)
 
 
 class _Handler(BaseHTTPRequestHandler):
@@ -361,8 +403,8 @@ class _Handler(BaseHTTPRequestHandler):
         self._body()
         self._send(HTTPStatus.OK, {})
 
-    def _entry(self, repo: str, path: Path) -> dict:
-        rel = path.relative_to(self.hub.repo_dir(repo)).as_posix()
+    def _entry(self, tree: Path, path: Path) -> dict:
+        rel = path.relative_to(tree).as_posix()
         size = path.stat().st_size
         entry = {"type": "file", "path": rel, "size": size, "oid": _git_blob_oid(path)}
         if size > LFS_THRESHOLD:
@@ -372,23 +414,27 @@ class _Handler(BaseHTTPRequestHandler):
     def _repo_info(self, repo: str, rev: str):
         if not self.hub.repo_dir(repo).is_dir():
             return self._not_found(f"repository {repo}")
-        siblings = [{"rfilename": p.relative_to(self.hub.repo_dir(repo)).as_posix()} for p in self.hub.files(repo)]
-        self._send(HTTPStatus.OK, {"id": repo, "modelId": repo, "sha": self.hub.head(repo), "private": False,
+        sha, tree = self.hub.snapshot(repo)
+        siblings = [{"rfilename": p.relative_to(tree).as_posix()} for p in self.hub.files(tree)]
+        self._send(HTTPStatus.OK, {"id": repo, "modelId": repo, "sha": sha, "private": False,
                                    "siblings": siblings, "tags": [], "downloads": 0, "likes": 0})  # fmt: skip
 
     def _tree(self, repo: str, rev: str, sub: str | None = None):
         if not self.hub.repo_dir(repo).is_dir():
             return self._not_found(f"repository {repo}")
         prefix = safe_relative_path(sub.strip("/")) if sub and sub.strip("/") else ""
-        entries = [self._entry(repo, p) for p in self.hub.files(repo)]
+        _, tree = self.hub.snapshot(repo)
+        entries = [self._entry(tree, p) for p in self.hub.files(tree)]
         self._send(HTTPStatus.OK, [e for e in entries if e["path"].startswith(prefix)])
 
     def _resolve(self, repo: str, rev: str, file: str):
-        base = self.hub.repo_dir(repo)
-        path = self.hub.file_path(repo, file)
-        if not base.is_dir() or not path.is_file() or path.name.startswith(".commits"):
+        if not self.hub.repo_dir(repo).is_dir():
             return self._not_found(f"{repo}/{file}")
-        headers = {"X-Repo-Commit": self.hub.head(repo), "Content-Type": "application/octet-stream"}
+        sha, tree = self.hub.snapshot(repo)
+        path = self.hub.file_in(tree, file)
+        if not path.is_file():
+            return self._not_found(f"{repo}/{file}")
+        headers = {"X-Repo-Commit": sha, "Content-Type": "application/octet-stream"}
         if path.stat().st_size > LFS_THRESHOLD:
             headers["X-Linked-Etag"] = f'"{_sha256(path)}"'
             headers["X-Linked-Size"] = path.stat().st_size
