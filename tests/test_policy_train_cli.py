@@ -129,7 +129,7 @@ def test_accelerate_two_process_ddp_with_ema_and_frozen_encoder(tmp_path, tiny_d
     assert "Effective batch size: 4 x 2 = 8" in result.stdout + result.stderr
     policy = DiffusionDinov3Policy.from_pretrained(checkpoint(output))
     assert int(policy.ema.step) == STEPS
-    reference = pretrained_reference("dinov3_vits16", pretrained_dirs)
+    reference = pretrained_reference("dinov3_vits16", "frozen", pretrained_dirs)
     trained = backbone_weights(policy)
     assert all(torch.equal(reference[k], trained[k]) for k in reference)
     ema_unet = dict(policy.ema.model.named_parameters())["unet.final_conv.1.weight"]
