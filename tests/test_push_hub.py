@@ -159,15 +159,17 @@ def _break_normalizer_state(model: Path) -> str:
 
 @pytest.mark.parametrize("damage", [_truncate_weights, _nan_weight, _drop_tensor, _break_config, _drop_postprocessor,
                                     _break_normalizer_state])  # fmt: skip
-def test_push_refuses_a_corrupt_checkpoint_before_uploading_anything(hub, trained_run, tmp_path, damage):
+def test_push_refuses_a_corrupt_checkpoint_before_uploading_anything(hub, trained_run, tmp_path, damage, capsys):
+    """In process (the CLI's own entry point): the check runs before the Hub client is ever called."""
     import shutil
+
+    from lerobot_dinov3.cli import main
 
     model = tmp_path / "policy"
     shutil.copytree(trained_run / "checkpoints" / "last" / "pretrained_model", model)
     expected = damage(model)
-    result = subprocess.run([lerobot_script("lerobot-dinov3"), "push", str(model), "--repo-id", "lab/corrupt"],
-                            capture_output=True, text=True, env=hub_env(hub), timeout=300)  # fmt: skip
-    assert result.returncode == 2, result.stderr[-2000:]
-    assert result.stderr.strip().startswith("lerobot-dinov3 push: error:") and expected in result.stderr
-    assert "Traceback" not in result.stderr
+    assert main(["push", str(model), "--repo-id", "lab/corrupt"]) == 2
+    stderr = capsys.readouterr().err
+    assert stderr.strip().startswith("lerobot-dinov3 push: error:") and expected in stderr
+    assert "Traceback" not in stderr
     assert not list(hub.hub.root.rglob("corrupt*")), "a repo was created for a refused push"
