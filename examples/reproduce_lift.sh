@@ -12,7 +12,9 @@
 # evaluations. The final checkpoint lands in OUT_DIR/lift/<encoder>/scratch/train/checkpoints/last/pretrained_model.
 #
 # Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (resnet18 1200, dinov3_vits16  700), BATCH (32),
-# LR (5e-4), WARMUP (100), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint only).
+# LR (5e-4), WARMUP (100), LR_SCHEDULE (cosine; any diffusers schedule name, e.g. constant_with_warmup),
+# NOISE_DRAWS (1: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
+# only), SAVE_EVERY.
 # Re-evaluate the checkpoint on other seeds with plain lerobot-eval (docs/results/README.md).
 set -euo pipefail
 
@@ -33,6 +35,8 @@ STEPS=${STEPS:-$DEFAULT_STEPS}
 BATCH=${BATCH:-32}
 LR=${LR:-5e-4}
 WARMUP=${WARMUP:-100}
+LR_SCHEDULE=${LR_SCHEDULE:-cosine}
+NOISE_DRAWS=${NOISE_DRAWS:-1}
 EPISODES=${EPISODES:-50}
 EVAL_EVERY=${EVAL_EVERY:-$STEPS}
 SAVE_EVERY=${SAVE_EVERY:-$(( EVAL_EVERY < STEPS / 4 ? EVAL_EVERY : STEPS / 4 ))}
@@ -57,12 +61,14 @@ if [ ! -d "$DATASET" ]; then
   "$BIN/lerobot-dinov3" convert robomimic "$DEMO_FILE" --root "$DATASET" --repo-id "local/lift" --action-space abs
 fi
 
-stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH) and evaluate $EPISODES test episodes from seed 100000"
+stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, lr $LR $LR_SCHEDULE, $NOISE_DRAWS noise draws) and evaluate $EPISODES test episodes from seed 100000"
 "$BIN/lerobot-dinov3" grid --tasks lift --encoders "$ENCODER" --regimes scratch --dataset "lift=$DATASET" \
   --out "$OUT" --steps "$STEPS" --batch-size "$BATCH" --save-every "$SAVE_EVERY" --eval-every "$EVAL_EVERY" \
   --eval-episodes "$EPISODES" --splits test --eval-batch-size 10 --device cpu \
   --train-arg=--num_workers=2 \
   --train-arg=--policy.optimizer_lr="$LR" --train-arg=--policy.scheduler_warmup_steps="$WARMUP" \
+  --train-arg=--policy.scheduler_name="$LR_SCHEDULE" \
+  --train-arg=--policy.noise_draws_per_observation="$NOISE_DRAWS" \
   --eval-arg=--policy.noise_scheduler_type=DDIM --eval-arg=--policy.num_inference_steps=10
 
 stage "4/4 report"

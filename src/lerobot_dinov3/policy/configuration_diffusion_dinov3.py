@@ -122,6 +122,12 @@ class DiffusionDinov3Config(DiffusionConfig):
             under bf16 drops 3.64 -> 2.74 s after a 174 s first step (benchmarks/results/train_step.txt).
         optimizer_fused: use PyTorch's fused AdamW kernel (`--optimizer.type=adamw_fused`); false gives
             LeRobot's plain `adamw`.
+        noise_draws_per_observation: training only; how many (noise, timestep) pairs the diffusion loss draws
+            for each encoded observation (each window's action chunk is noised that many times, and all of
+            them are denoised against the same conditioning). The camera encoders run once per window, so the
+            extra draws cost only the U-Net: for ResNet-18 scratch at batch 32 the U-Net's forward+backward is
+            about a tenth of the step (benchmarks/results/noise_draws.txt). 1 is Diffusion Policy's estimator;
+            more draws estimate the same loss with less variance. Inference is unchanged.
         use_ema: keep an exponential moving average of the weights (Diffusion Policy's schedule); the EMA weights
             are the ones used for inference in eval mode, evaluated by lerobot-eval and saved with the policy.
     """
@@ -160,6 +166,8 @@ class DiffusionDinov3Config(DiffusionConfig):
     precision: str = "auto"
     normalization: str = "diffusion_policy"
     identity_normalized_dims: dict[str, list[int]] | None = None
+
+    noise_draws_per_observation: int = 1
 
     use_ema: bool = True
     ema_power: float = 0.75
@@ -204,6 +212,8 @@ class DiffusionDinov3Config(DiffusionConfig):
                 f"encoder_input_size must be a positive multiple of the 16 px patch size (e.g. 224), "
                 f"got {self.encoder_input_size}; use null to feed the crop at its native size."
             )
+        if self.noise_draws_per_observation < 1:
+            raise _invalid(f"noise_draws_per_observation must be >= 1, got {self.noise_draws_per_observation}.")
         if self.frozen_cache_crops < 1:
             raise _invalid(f"frozen_cache_crops must be >= 1, got {self.frozen_cache_crops}.")
         if not 0.0 <= self.ema_min_decay <= self.ema_max_decay <= 1.0:

@@ -15,7 +15,7 @@ import torch
 from lerobot.configs import PreTrainedConfig
 from lerobot.policies.diffusion import modeling_diffusion as md
 from lerobot.policies.pretrained import PreTrainedPolicy
-from lerobot.utils.constants import OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 from torch import Tensor, nn
 
 from lerobot_dinov3.policy.compiled_modules import compile_diffusion_modules
@@ -27,7 +27,8 @@ from lerobot_dinov3.policy.vision_encoders import make_camera_encoders
 
 
 class DiffusionDinov3Model(md.DiffusionModel):
-    """LeRobot's `DiffusionModel` with `rgb_encoder` built by `make_camera_encoders`."""
+    """LeRobot's `DiffusionModel` with `rgb_encoder` built by `make_camera_encoders`, and optionally several
+    noise draws per encoded observation in the loss."""
 
     def __init__(self, config: DiffusionDinov3Config, load_encoder_weights: bool = True):
         nn.Module.__init__(self)
@@ -56,8 +57,31 @@ class DiffusionDinov3Model(md.DiffusionModel):
             prediction_type=config.prediction_type,
         )
         self.num_inference_steps = config.num_inference_steps or self.noise_scheduler.config.num_train_timesteps
+        self._conditioning_repeats = 1
+
+    def compute_loss(self, batch: dict[str, Tensor]) -> Tensor:
+        """LeRobot's loss. With `noise_draws_per_observation = K > 1`, each window's action chunk (and its
+        padding mask) is repeated K times, so LeRobot's loss draws K noises and timesteps per window, while
+        the observations are encoded once and their conditioning is repeated to match."""
+        draws = self.config.noise_draws_per_observation
+        if draws == 1:
+            return super().compute_loss(batch)
+        repeated = dict(batch)
+        for key in (ACTION, "action_is_pad"):
+            repeated[key] = batch[key].repeat_interleave(draws, dim=0)
+        self._conditioning_repeats = draws
+        try:
+            return super().compute_loss(repeated)
+        finally:
+            self._conditioning_repeats = 1
 
     def _prepare_global_conditioning(self, batch: dict[str, Tensor]) -> Tensor:
+        conditioning = self._encode_observations(batch)
+        if self._conditioning_repeats > 1:
+            conditioning = conditioning.repeat_interleave(self._conditioning_repeats, dim=0)
+        return conditioning
+
+    def _encode_observations(self, batch: dict[str, Tensor]) -> Tensor:
         """LeRobot's conditioning, except that a frozen backbone's features come from the frame cache when
         training on dataset batches (which carry the frame `index` and the observation padding flags)."""
         encoders = self.camera_encoders()
