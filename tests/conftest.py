@@ -125,3 +125,20 @@ def make_robomimic_like_dataset(root: Path, episodes: int = 2, frames: int = 24,
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory) -> Path:
     return make_robomimic_like_dataset(tmp_path_factory.mktemp("data") / "tiny_robomimic")
+
+
+@pytest.fixture(scope="session")
+def real_lift_dataset(tmp_path_factory) -> Path:
+    """The tiny dataset with real robosuite Lift initial states (what the converter stores)."""
+    from lerobot_dinov3.envs.init_states import save_init_states
+    from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
+
+    root = make_robomimic_like_dataset(tmp_path_factory.mktemp("grid_e2e_data") / "lift_tiny", episodes=2, frames=24)
+    env = RobomimicEnv(task="lift", action_space="abs")
+    states = {}
+    for episode in range(2):
+        env.reset(seed=episode)
+        states[episode] = env.get_state()
+    env.close()
+    save_init_states(root, states)
+    return root

@@ -184,22 +184,6 @@ def test_logs_never_contain_the_token(tmp_path):
 STEPS, SAVE_EVERY = 8, 4
 
 
-@pytest.fixture(scope="module")
-def real_lift_dataset(tmp_path_factory) -> Path:
-    """The tiny dataset with real robosuite Lift initial states (what the converter stores)."""
-    from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
-
-    root = make_robomimic_like_dataset(tmp_path_factory.mktemp("grid_e2e_data") / "lift_tiny", episodes=2, frames=24)
-    env = RobomimicEnv(task="lift", action_space="abs")
-    states = {}
-    for episode in range(2):
-        env.reset(seed=episode)
-        states[episode] = env.get_state()
-    env.close()
-    save_init_states(root, states)
-    return root
-
-
 def grid_argv(dataset: Path, runs: Path) -> list[str]:
     return [
         "grid", "--tasks", "lift", "--encoders", "resnet18", "--regimes", "scratch", "--dataset", f"lift={dataset}",

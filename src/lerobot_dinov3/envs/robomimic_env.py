@@ -36,7 +36,7 @@ from lerobot_dinov3.envs.features import (
 )
 from lerobot_dinov3.envs.controller_state import align_controllers
 from lerobot_dinov3.envs.init_states import load_init_states, requested_init_state
-from lerobot_dinov3.envs.robosuite_render import apply_render_setting, ensure_render_setting
+from lerobot_dinov3.envs.robosuite_render import apply_render_setting, choose_egl_device, ensure_render_setting
 from lerobot_dinov3.envs.rotations import (
     axis_angle_to_rotation_6d,
     matrix_to_rotation_6d,
@@ -75,6 +75,8 @@ def make_robosuite_env(
     logging.getLogger("robosuite_logs").setLevel(logging.ERROR)
     # Read when the camera observables are built, so it must be set before make.
     macros.IMAGE_CONVENTION = "opencv"
+    if use_cameras:
+        choose_egl_device()
     controller = load_composite_controller_config(controller="BASIC", robot="Panda")
     if action_space == "abs":
         arm = controller["body_parts"]["right"]

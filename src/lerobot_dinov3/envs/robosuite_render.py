@@ -27,6 +27,17 @@ import numpy as np  # mujoco is imported lazily: envs/configs.py (imported by ev
 RENDER_SETTINGS = ("fast", "default")
 
 
+def choose_egl_device() -> None:
+    """Call before robosuite creates a scene. robosuite picks its EGL device from CUDA_VISIBLE_DEVICES and
+    fails (`int('')`) when that is set but empty, which is how job schedulers (SLURM, submitit) hide the GPUs
+    from a CPU-only job. There the first EGL device is the right one (Mesa's, or the node's first GPU);
+    an explicit MUJOCO_EGL_DEVICE_ID is left alone."""
+    import os
+
+    if os.environ.get("CUDA_VISIBLE_DEVICES") == "" and "MUJOCO_EGL_DEVICE_ID" not in os.environ:
+        os.environ["MUJOCO_EGL_DEVICE_ID"] = "0"
+
+
 def apply_render_setting(sim, setting: str = "fast") -> None:
     """Apply `setting` ("fast" or "default") to a robosuite MjSim's offscreen context.
 

@@ -5,7 +5,8 @@
         train/                                       lerobot-train --output_dir (checkpoints/<step>/...)
         eval/<split>_step_<N>/eval_info.json         lerobot-eval --output_dir (+ videos/)
         logs/train.log, logs/eval_<split>_step_<N>.log
-        status.json                                  the cell's last state: running / failed / weights_unavailable / done
+        status.json                                  the cell's last state: pending / running / failed / weights_unavailable / done
+        lock.json                                    held (flock) by the process running the cell (cell_lock.py)
         done.json                                    written last, when every evaluation has finished
 
 The status is a file, not a guess from what exists, so a report can tell "weights unavailable" and
@@ -22,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 DONE = "done"
+PENDING = "pending"  # submitted as a cluster job, or requeued, and not started yet
 RUNNING = "running"
 FAILED = "failed"
 WEIGHTS_UNAVAILABLE = "weights_unavailable"

@@ -12,6 +12,11 @@ a cell with done.json is skipped; an interrupted training resumes from its last 
 with eval_info.json is not redone. A frozen/finetune cell whose pretrained weights cannot be loaded is
 recorded as `weights_unavailable` (status.json + the summary line), and the grid moves on.
 
+Cells run one after another here (`--launcher local`), or each as its own submitit job on a SLURM cluster
+or as concurrent local jobs (`--launcher slurm|submitit-local`, see grid_jobs.py); each cell can train on
+`--processes N` (accelerate launch, DDP). Whichever runs a cell holds its lock (cell_lock.py), so a cell is
+never run twice at once. `--status RUNS_DIR` says where every cell stands (grid_status.py).
+
 Extra lerobot-train / lerobot-eval flags go through verbatim: `--train-arg=--policy.down_dims=[64,128,256]`
 `--eval-arg=--policy.num_inference_steps=10` (write them with `=`, since they start with dashes).
 """
@@ -36,10 +41,15 @@ _STEP = re.compile(r"\bstep:(\d+)\b")
 
 
 def add_arguments(parser) -> None:
+    from lerobot_dinov3.experiments import grid_jobs
+
+    parser.add_argument("--status", type=Path, metavar="RUNS_DIR",
+                        help="print every cell's state under RUNS_DIR (pending, running with its job, done, "
+                        "failed with the reason and log) and exit")  # fmt: skip
     parser.add_argument("--tasks", default=",".join(study.TASKS), help="comma list of %(default)s")
     parser.add_argument("--encoders", default="dinov3_vits16,resnet18", help="comma list (default %(default)s)")
     parser.add_argument("--regimes", default=",".join(study.REGIMES), help="comma list (default %(default)s)")
-    parser.add_argument("--out", required=True, type=Path, metavar="RUNS_DIR", help="where the cells are written")
+    parser.add_argument("--out", type=Path, metavar="RUNS_DIR", help="where the cells are written (required)")
     parser.add_argument("--dataset", action="append", default=[], metavar="TASK=ROOT",
                         help="converted dataset of a task (repeatable), e.g. lift=data/lift_ph_abs")
     parser.add_argument("--datasets-dir", type=Path, metavar="DIR",
@@ -70,7 +80,13 @@ def add_arguments(parser) -> None:
                         "checkpoint (about 2/3 of each checkpoint; only the latest is ever resumed from)")  # fmt: skip
     parser.add_argument("--config-dir", type=Path, help="use these <task>_<encoder>_<regime>.json files instead")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--dry-run", action="store_true", help="print the plan and the first commands; run nothing")
+    parser.add_argument("--processes", type=int, default=1,
+                        help="train each cell on N processes (accelerate launch, DDP: one per GPU; gloo on CPU); "
+                        "the batch size is per process")  # fmt: skip
+    parser.add_argument("--dry-run", action="store_true",
+                        help="print the plan and the first commands (with --launcher slurm, the sbatch script); "
+                        "run nothing")  # fmt: skip
+    grid_jobs.add_arguments(parser)
 
 
 # ---- planning ------------------------------------------------------------------------------------------
@@ -179,8 +195,18 @@ def _script(name: str) -> str:
     return found
 
 
+def find_scripts(args) -> dict[str, str]:
+    names = ("lerobot-train", "lerobot-eval") + (("accelerate",) if args.processes > 1 else ())
+    return {name: _script(name) for name in names}
+
+
 def make_plan(args) -> Plan:
     from lerobot_dinov3.experiments.write_configs import CONFIG_DIR
+
+    if args.out is None:
+        raise UserError("--out RUNS_DIR is required (or --status RUNS_DIR to see where a grid stands)")
+    if args.processes < 1:
+        raise UserError(f"--processes must be positive, got {args.processes}")
 
     tasks = _comma_list(args.tasks, list(study.TASKS), "task")
     encoders = _comma_list(args.encoders, study.ENCODERS, "encoder")
@@ -238,9 +264,19 @@ def make_plan(args) -> Plan:
 # ---- commands ------------------------------------------------------------------------------------------
 
 
+def launcher_prefix(plan: Plan) -> list[str]:
+    """lerobot-train itself, or `accelerate launch` of it on --processes N processes (LeRobot's multi-GPU way;
+    its torchrun launcher also starts N CPU processes over gloo where there is no GPU)."""
+    processes = plan.args.processes
+    if processes == 1:
+        return [plan.scripts["lerobot-train"]]
+    return [plan.scripts["accelerate"], "launch", "--multi_gpu", f"--num_processes={processes}", "--num_machines=1",
+            "--mixed_precision=no", "--dynamo_backend=no", plan.scripts["lerobot-train"]]  # fmt: skip
+
+
 def train_command(plan: Plan, cell: C.Cell, resume_from: Path | None) -> list[str]:
     ds = plan.datasets[cell.task]
-    cmd = [plan.scripts["lerobot-train"]]
+    cmd = launcher_prefix(plan)
     if resume_from is not None:
         # Everything else (policy, batch, extra flags) comes back from the checkpoint's own config; paths
         # are passed again in case RUNS_DIR or the dataset moved since, and the budget in case it grew.
@@ -461,6 +497,23 @@ def run_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> str:
     return C.DONE
 
 
+def run_locked_cell(plan: Plan, cell: C.Cell, launcher: str = "local", job_id: str | None = None,
+                    progress: _Progress | None = None) -> str:
+    """`run_cell` as the cell's only runner; 'busy' (and nothing touched) if another process runs it."""
+    from lerobot_dinov3.experiments.grid_jobs import CellBusy, cell_lock
+
+    progress = progress or _Progress(1, enabled=False)
+    try:
+        with cell_lock(cell, launcher, job_id):
+            return run_cell(plan, cell, progress, subprocess_environment())
+    except CellBusy as busy:
+        progress.write(f"{cell.name}: skipped: {busy}")
+        return BUSY
+
+
+BUSY = "busy"
+
+
 def write_manifest(plan: Plan) -> None:
     """Record what was asked, merged with earlier calls, so the report can show cells not run yet."""
     manifest = C.read_manifest(plan.runs_dir)
@@ -485,22 +538,20 @@ def _interrupt(signum, frame):
 def run(args) -> int:
     import signal
 
-    plan = make_plan(args)
-    plan.scripts = {name: _script(name) for name in ("lerobot-train", "lerobot-eval")}
-    if args.dry_run:
-        for task, ds in plan.datasets.items():
-            print(f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_space or '-'}, "
-                  f"{ds.init_states} initial states) -> {plan.steps[task]} steps, checkpoints every "
-                  f"{plan.save_every[task]}, evaluated at {plan.eval_steps[task]}")  # fmt: skip
-        for cell in plan.cells:
-            state = "done, skipped" if cell.is_done() else cell.status()["status"]
-            print(f"{cell.name}: {state}")
-        import shlex
+    from lerobot_dinov3.experiments import grid_jobs
 
-        first = plan.cells[0]
-        print("$ " + shlex.join(train_command(plan, first, None)))
-        print("$ " + shlex.join(eval_command(plan, first, first.train_dir / "checkpoints" / "<step>", "test",
-                                             first.eval_dir("test", plan.steps[first.task]))))  # fmt: skip
+    if args.status is not None:
+        from lerobot_dinov3.experiments.grid_status import print_status
+
+        return print_status(args.status.resolve())
+    grid_jobs.check_arguments(args)
+    plan = make_plan(args)
+    plan.scripts = find_scripts(args)
+    if args.dry_run:
+        print_plan(plan)
+        if args.launcher == "slurm":
+            print(f"\n# the sbatch script submitit writes for each cell ({plan.cells[0].name} shown):")
+            print(grid_jobs.sbatch_script(plan, args))
         return 0
 
     plan.runs_dir.mkdir(parents=True, exist_ok=True)
@@ -508,24 +559,55 @@ def run(args) -> int:
     # A SIGTERM (e.g. a job scheduler) unwinds like Ctrl-C: the running child is terminated, and the
     # next call resumes from the last checkpoint.
     previous_handler = signal.signal(signal.SIGTERM, _interrupt)
-    env = subprocess_environment()
     progress = _Progress(len(plan.cells), enabled=not args.no_progress)
     outcomes: dict[str, list[str]] = {}
     try:
-        for cell in plan.cells:
-            outcome = run_cell(plan, cell, progress, env)
-            outcomes.setdefault(outcome, []).append(cell.name)
-            message = cell.status().get("message", "") if outcome in (C.FAILED, C.WEIGHTS_UNAVAILABLE) else ""
-            progress.write(f"{cell.name}: {outcome}" + (f": {message}" if message else ""))
-            progress.advance()
+        if args.launcher != "local":
+            jobs = grid_jobs.submit(plan, args, progress.write)
+            if args.launcher == "slurm" and not args.wait:
+                progress.close()
+                print(f"grid: {len(jobs)} job(s) submitted; where they stand: lerobot-dinov3 grid --status "
+                      f"{plan.runs_dir}")  # fmt: skip
+                return 0
+            if progress.bar is not None:
+                progress.bar.reset(total=len(jobs))  # the bar counts this call's jobs
+            grid_jobs.wait(jobs, progress)
+            for cell in plan.cells:
+                outcome = cell.status().get("status", C.NOT_RUN) if cell.name in jobs else "skipped"
+                outcomes.setdefault(outcome, []).append(cell.name)
+        else:
+            for cell in plan.cells:
+                outcome = run_locked_cell(plan, cell, "local", progress=progress)
+                outcomes.setdefault(outcome, []).append(cell.name)
+                message = cell.status().get("message", "") if outcome in (C.FAILED, C.WEIGHTS_UNAVAILABLE) else ""
+                progress.write(f"{cell.name}: {outcome}" + (f": {message}" if message else ""))
+                progress.advance()
     finally:
         progress.close()
         signal.signal(signal.SIGTERM, previous_handler)
-    order = (C.DONE, "skipped", C.WEIGHTS_UNAVAILABLE, C.FAILED)
-    parts = [f"{len(outcomes.get(k, []))} {k.replace('_', ' ')}" for k in order if outcomes.get(k)]
+    order = (C.DONE, "skipped", BUSY, C.WEIGHTS_UNAVAILABLE, C.FAILED)
+    parts = [f"{len(v)} {k.replace('_', ' ')}" for k in order for v in [outcomes.get(k)] if v]
+    parts += [f"{len(v)} {k}" for k, v in outcomes.items() if k not in order]
     print(f"grid: {len(plan.cells)} cells: {', '.join(parts)}. Results in {plan.runs_dir}; "
           f"tables: lerobot-dinov3 report {plan.runs_dir}")  # fmt: skip
     for key in (C.WEIGHTS_UNAVAILABLE, C.FAILED):
         if outcomes.get(key):
             print(f"grid: {key.replace('_', ' ')}: {', '.join(outcomes[key])} (reason in each cell's status.json)")
-    return 1 if outcomes.get(C.FAILED) else 0
+    unfinished = set(outcomes) - {C.DONE, "skipped", C.WEIGHTS_UNAVAILABLE}
+    return 1 if unfinished else 0
+
+
+def print_plan(plan: Plan) -> None:
+    import shlex
+
+    for task, ds in plan.datasets.items():
+        print(f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_space or '-'}, "
+              f"{ds.init_states} initial states) -> {plan.steps[task]} steps, checkpoints every "
+              f"{plan.save_every[task]}, evaluated at {plan.eval_steps[task]}")  # fmt: skip
+    for cell in plan.cells:
+        state = "done, skipped" if cell.is_done() else cell.status()["status"]
+        print(f"{cell.name}: {state}")
+    first = plan.cells[0]
+    print("$ " + shlex.join(train_command(plan, first, None)))
+    print("$ " + shlex.join(eval_command(plan, first, first.train_dir / "checkpoints" / "<step>", "test",
+                                         first.eval_dir("test", plan.steps[first.task]))))  # fmt: skip

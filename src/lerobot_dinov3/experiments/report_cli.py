@@ -35,7 +35,7 @@ from lerobot_dinov3.experiments.stats import format_rate
 
 TABLE_COLUMNS = ["Task", "Architecture", "Split", "No Pretrained", "Dataset", "Parameters", "Frozen", "Finetuning"]
 STATE_TEXT = {C.NOT_RUN: "not run", C.FAILED: "failed", C.WEIGHTS_UNAVAILABLE: "weights unavailable",
-              C.RUNNING: "in progress or interrupted", C.DONE: "no result"}  # fmt: skip
+              C.RUNNING: "in progress or interrupted", C.PENDING: "pending", C.DONE: "no result"}  # fmt: skip
 
 
 def add_arguments(parser) -> None:

@@ -1,0 +1,239 @@
+"""`grid --launcher slurm|submitit-local`: every cell is one submitit job, resumable across preemption.
+
+A job runs on its node exactly what `--launcher local` runs for a cell: it plans the grid again from the
+same arguments (so datasets are checked where they are read) and runs that one cell, training and then its
+evaluations, under the cell's lock (cell_lock.py), so a cell never has two runners.
+
+Preemption and time limits go through submitit's checkpointing hook. SLURM (or submitit's local
+controller) sends SIGUSR2 `--signal-delay-s` before the limit, or on preemption; submitit calls
+`CellJob.checkpoint`, which records the interruption in the cell's status and hands back a fresh
+`CellJob` for the same cell; submitit requeues it and exits, which terminates the running lerobot-train.
+The requeued job resumes from the cell's last complete checkpoint (grid_cli.resume_point) and skips
+finished evaluations, so nothing is lost beyond the steps since the last checkpoint.
+
+`slurm` submits and returns (`--wait` to wait); `submitit-local` runs the jobs as concurrent processes on
+this machine through submitit's local executor (a multi-GPU workstation, or trying the SLURM path without a
+cluster) and always waits. submitit's own files (the pickled job, the sbatch script, the job's stdout and
+stderr) are under RUNS_DIR/.submitit/<job id>/; `RUNS_DIR/jobs.json` maps each cell to its latest job.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from lerobot_dinov3.cli import UserError
+from lerobot_dinov3.experiments import cells as C
+from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock, describe_holder, holder
+
+LAUNCHERS = ("local", "slurm", "submitit-local")
+JOBS_FILE = "jobs.json"
+SUBMITIT_DIR = ".submitit"
+
+
+def add_arguments(parser) -> None:
+    group = parser.add_argument_group("cluster (--launcher slurm / submitit-local)")
+    group.add_argument("--launcher", choices=LAUNCHERS, default="local",
+                       help="local: cells one after another in this process (default); slurm: one SLURM job per "
+                       "cell through submitit; submitit-local: one concurrent local job per cell")  # fmt: skip
+    group.add_argument("--partition", help="SLURM partition (sbatch --partition)")
+    group.add_argument("--gpus-per-cell", type=int,
+                       help="GPUs per job (default: --processes, or 0 with --device cpu)")
+    group.add_argument("--cpus-per-cell", type=int, default=8, help="CPUs per job (default %(default)s)")
+    group.add_argument("--mem-gb", type=int, default=64, help="memory per job in GB (default %(default)s)")
+    group.add_argument("--time-min", type=int, default=24 * 60,
+                       help="time limit per job in minutes; a cell that needs longer is requeued and resumes "
+                       "(default %(default)s)")  # fmt: skip
+    group.add_argument("--signal-delay-s", type=int, default=180,
+                       help="seconds before the time limit at which the job is told to stop and requeue "
+                       "(default %(default)s)")  # fmt: skip
+    group.add_argument("--max-requeues", type=int, default=20,
+                       help="how many times a cell may hit the time limit and be requeued (default %(default)s; "
+                       "preemptions do not count)")  # fmt: skip
+    group.add_argument("--sbatch", action="append", default=[], metavar="KEY=VALUE",
+                       help="extra sbatch option without the dashes, e.g. --sbatch account=robots "
+                       "--sbatch qos=high (repeatable)")  # fmt: skip
+    group.add_argument("--job-setup", action="append", default=[], metavar="CMD",
+                       help="shell line run in the job before the cell, e.g. 'module load cuda' (repeatable)")
+    group.add_argument("--wait", action="store_true", help="slurm: wait for every job and print the summary")
+
+
+def check_arguments(args) -> None:
+    for name in ("gpus_per_cell", "cpus_per_cell", "mem_gb", "time_min", "signal_delay_s", "max_requeues"):
+        value = getattr(args, name)
+        if value is not None and value < (0 if name in ("gpus_per_cell", "max_requeues") else 1):
+            raise UserError(f"--{name.replace('_', '-')} must be positive, got {value}")
+    if args.signal_delay_s >= args.time_min * 60:
+        raise UserError(f"--signal-delay-s ({args.signal_delay_s}) must be shorter than --time-min "
+                        f"({args.time_min} min)")  # fmt: skip
+    sbatch_options(args)
+    if args.launcher == "local" and (args.wait or args.sbatch or args.partition or args.job_setup):
+        raise UserError("--partition, --sbatch, --job-setup and --wait apply to --launcher slurm")
+
+
+def sbatch_options(args) -> dict[str, str]:
+    options = {}
+    for value in args.sbatch:
+        key, sep, rest = value.partition("=")
+        key = key.strip().lstrip("-")
+        if not sep or not key or not rest:
+            raise UserError(f"--sbatch expects KEY=VALUE (e.g. account=robots), got {value!r}")
+        options[key.replace("-", "_")] = rest
+    return options
+
+
+def executor_parameters(args) -> dict:
+    gpus = args.gpus_per_cell
+    if gpus is None:
+        gpus = 0 if (args.device or "").startswith("cpu") else args.processes
+    params = {"timeout_min": args.time_min, "nodes": 1, "tasks_per_node": 1, "cpus_per_task": args.cpus_per_cell,
+              "mem_gb": args.mem_gb, "gpus_per_node": gpus,
+              "slurm_signal_delay_s": args.signal_delay_s}  # fmt: skip
+    if args.partition:
+        params["slurm_partition"] = args.partition
+    if args.sbatch:
+        params["slurm_additional_parameters"] = sbatch_options(args)
+    if args.job_setup:
+        params["slurm_setup"] = list(args.job_setup)
+        params["local_setup"] = list(args.job_setup)
+    return params
+
+
+def make_executor(plan, args):
+    import submitit
+
+    cluster = "slurm" if args.launcher == "slurm" else "local"
+    executor = submitit.AutoExecutor(folder=plan.runs_dir / SUBMITIT_DIR / "%j", cluster=cluster,
+                                     **{f"{cluster}_max_num_timeout": args.max_requeues})
+    executor.update_parameters(**executor_parameters(args))
+    return executor
+
+
+class CellJob:
+    """What a job runs (pickled by submitit): one cell of the grid `args` describes."""
+
+    def __init__(self, args, cell_name: str):
+        self.args, self.cell_name = args, cell_name
+
+    def __call__(self) -> str:
+        import submitit
+
+        from lerobot_dinov3.experiments.grid_cli import find_scripts, make_plan, run_locked_cell
+
+        plan = make_plan(self.args)
+        plan.scripts = find_scripts(self.args)
+        cell = next(c for c in plan.cells if c.name == self.cell_name)
+        job_id = submitit.JobEnvironment().job_id
+        outcome = run_locked_cell(plan, cell, launcher=self.args.launcher, job_id=job_id)
+        if outcome == C.FAILED:
+            raise RuntimeError(f"{cell.name}: {cell.status().get('message', 'failed')}")
+        return outcome
+
+    def checkpoint(self, *args, **kwargs):
+        """Preempted or at the time limit: note it, and requeue the same cell (it resumes from disk)."""
+        import submitit
+
+        from lerobot_dinov3.experiments.grid_cli import make_plan
+
+        cell = next(c for c in make_plan(self.args).cells if c.name == self.cell_name)
+        if not cell.is_done():
+            job_id = submitit.JobEnvironment().job_id
+            cell.set_status(C.PENDING, f"job {job_id} preempted or at its time limit; requeued, resumes from the "
+                            "last checkpoint", job_id=job_id, launcher=self.args.launcher)  # fmt: skip
+        return submitit.helpers.DelayedSubmission(CellJob(self.args, self.cell_name))
+
+
+def read_jobs(runs_dir: Path) -> dict:
+    path = runs_dir / JOBS_FILE
+    return json.loads(path.read_text()) if path.is_file() else {}
+
+
+def submit(plan, args, say) -> dict[str, object]:
+    """Submit one job per cell that is neither done nor being run. Returns {cell name: submitit job}."""
+    executor = make_executor(plan, args)
+    jobs_record = read_jobs(plan.runs_dir)
+    jobs = {}
+    for cell in plan.cells:
+        if cell.is_done():
+            say(f"{cell.name}: done, skipped")
+            continue
+        running = holder(cell.dir)
+        if running is not None:
+            say(f"{cell.name}: being run by {describe_holder(running)}, skipped")
+            continue
+        previous = jobs_record.get(cell.name)
+        if previous and args.launcher == "slurm" and cell.status().get("status") == C.PENDING:
+            state = slurm_state(plan.runs_dir, previous["job_id"])
+            if state in ("PENDING", "REQUEUED", "RUNNING", "CONFIGURING", "RESIZING", "SUSPENDED"):
+                say(f"{cell.name}: job {previous['job_id']} is {state.lower()}, not submitted again")
+                continue
+        executor.update_parameters(name=job_name(cell))
+        job = executor.submit(CellJob(args, cell.name))
+        cell.dir.mkdir(parents=True, exist_ok=True)
+        cell.set_status(C.PENDING, f"submitted as job {job.job_id}", job_id=job.job_id, launcher=args.launcher)
+        jobs_record[cell.name] = {"job_id": job.job_id, "launcher": args.launcher, "submitted": time.time(),
+                                  "folder": str(plan.runs_dir / SUBMITIT_DIR / job.job_id)}  # fmt: skip
+        C.write_json_atomic(plan.runs_dir / JOBS_FILE, jobs_record)
+        say(f"{cell.name}: submitted as job {job.job_id}")
+        jobs[cell.name] = job
+    return jobs
+
+
+def wait(jobs: dict[str, object], progress) -> None:
+    """Until every job has finished (requeues included); the progress bar counts finished cells."""
+    pending = dict(jobs)
+    while pending:
+        for name, job in list(pending.items()):
+            if job.done():
+                del pending[name]
+                progress.advance()
+        if pending:
+            progress.note(f"{len(pending)} job(s) running")
+            time.sleep(2.0)
+
+
+def slurm_state(runs_dir: Path, job_id: str) -> str:
+    """The job's state as SLURM reports it (sacct), or 'UNKNOWN' where SLURM cannot be asked."""
+    import shutil
+
+    if shutil.which("sacct") is None:
+        return "UNKNOWN"
+    import submitit
+
+    try:
+        return submitit.SlurmJob(folder=runs_dir / SUBMITIT_DIR / "%j", job_id=job_id).state
+    except Exception:  # sacct failing is "cannot tell", not an error of the grid
+        return "UNKNOWN"
+
+
+def sbatch_script(plan, args) -> str:
+    """The sbatch file submitit would write for the first cell's job (for --dry-run; no cluster needed)."""
+    import submitit
+
+    class OfflineSlurmExecutor(submitit.SlurmExecutor):
+        @classmethod
+        def affinity(cls) -> int:
+            return 2  # writing the script needs no srun; only submitting does
+
+    executor = OfflineSlurmExecutor(folder=plan.runs_dir / SUBMITIT_DIR / "%j", max_num_timeout=args.max_requeues)
+    params = executor_parameters(args)
+    generic = {k: v for k, v in params.items() if not k.startswith(("slurm_", "local_"))}
+    specific = {k[len("slurm_"):]: v for k, v in params.items() if k.startswith("slurm_")}
+    converted = executor._convert_parameters({**generic, "name": job_name(plan.cells[0])})
+    executor._internal_update_parameters(**{**converted, **specific})
+    return executor._make_submission_file_text(executor._submitit_command_str, "<uid>")
+
+
+def job_name(cell: C.Cell) -> str:
+    return f"lerobot-dinov3:{cell.name}"
+
+
+def cell_lock(cell: C.Cell, launcher: str, job_id: str | None = None) -> CellLock:
+    owner = {"launcher": launcher}
+    if job_id:
+        owner["job_id"] = str(job_id)
+    return CellLock(cell.dir, **owner)
+
+
+__all__ = ["CellBusy", "CellJob", "LAUNCHERS", "add_arguments", "cell_lock", "submit", "wait"]

@@ -1,0 +1,226 @@
+"""The grid on a cluster: the cell lock, `--status`, the sbatch script submitit submits, and (slow) a 2-cell
+grid as concurrent submitit jobs with 2 DDP processes each, one preempted and requeued mid-training.
+
+SLURM itself is not here: the sbatch test puts stand-in `srun`/`sbatch` executables on PATH (submitit's
+only contact with SLURM when submitting) that keep the script they are given; the jobs test runs the real
+jobs through submitit's local executor, which requeues on the same signal and exit protocol.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from conftest import subprocess_env
+from lerobot_dinov3.experiments import cells as C
+from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock, holder
+from test_experiments_grid import SAVE_EVERY, STEPS, grid_argv, main_captured
+
+
+def test_a_cell_has_one_runner_and_a_dead_runner_leaves_no_lock(tmp_path):
+    cell_dir = tmp_path / "cell"
+    with CellLock(cell_dir, launcher="local"):
+        info = holder(cell_dir)
+        assert info["pid"] == os.getpid() and info["launcher"] == "local"
+        with pytest.raises(CellBusy, match=r"local \(pid \d+ on "):
+            with CellLock(cell_dir, launcher="slurm", job_id="7"):
+                pytest.fail("a second runner got the lock")
+    assert holder(cell_dir) is None
+
+    # A runner that dies without cleaning up (SIGKILL, OOM, lost node): the kernel drops its lock.
+    code = ("import sys, time; from lerobot_dinov3.experiments.cell_lock import CellLock; "
+            "CellLock(sys.argv[1], launcher='slurm', job_id='9').__enter__(); print('held', flush=True); time.sleep(120)")  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-c", code, str(cell_dir)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "held"
+        assert holder(cell_dir)["job_id"] == "9"
+        with pytest.raises(CellBusy, match="slurm job 9"):
+            CellLock(cell_dir, launcher="local").__enter__()
+    finally:
+        proc.kill()
+        proc.wait()
+    assert holder(cell_dir) is None
+    with CellLock(cell_dir, launcher="local"):
+        assert holder(cell_dir)["launcher"] == "local"
+
+
+def test_a_cell_being_run_elsewhere_is_skipped_untouched(tmp_path, real_lift_dataset):
+    runs = tmp_path / "runs"
+    cell = C.Cell(runs, "lift", "resnet18", "scratch")
+    with CellLock(cell.dir, launcher="slurm", job_id="31"):
+        code, output = main_captured(grid_argv(real_lift_dataset, runs) + ["--no-progress"])
+    assert code == 1, output
+    assert "lift/resnet18/scratch: skipped: " in output and "slurm job 31" in output and "1 busy" in output
+    assert not cell.train_dir.exists() and not cell.status_file.exists()
+
+
+def test_status_reads_the_run_directory(tmp_path, capsys):
+    from lerobot_dinov3.cli import main
+
+    runs = tmp_path / "runs"
+    done, failed, running, pending, interrupted, not_run = (
+        C.Cell(runs, "lift", encoder, regime) for encoder in ("resnet18", "dinov3_vits16")
+        for regime in ("scratch", "frozen", "finetune"))  # fmt: skip
+    done.mark_done(steps=8)
+    failed.set_status(C.FAILED, f"lerobot-train exited with 1 (CUDA out of memory); see {failed.logs_dir / 'train.log'}")
+    running.set_status(C.RUNNING, "training to step 8")
+    pending.set_status(C.PENDING, "submitted as job 77", job_id="77", launcher="slurm")
+    C.write_json_atomic(runs / "jobs.json", {pending.name: {"job_id": "77", "launcher": "slurm"}})
+    interrupted.set_status(C.RUNNING, "evaluating test rows at step 8")
+    C.write_json_atomic(runs / C.GRID_MANIFEST, {"cells": [[c.task, c.encoder, c.regime] for c in (
+        done, failed, running, pending, interrupted, not_run)]})  # fmt: skip
+    with CellLock(running.dir, launcher="slurm", job_id="78"):
+        assert main(["grid", "--status", str(runs)]) == 0
+    lines = {line.split()[0]: line for line in capsys.readouterr().out.splitlines() if line.startswith("lift/")}
+    assert re.search(r"done\s+8 steps", lines[done.name])
+    assert "failed" in lines[failed.name] and "CUDA out of memory" in lines[failed.name]
+    assert str(failed.logs_dir / "train.log") in lines[failed.name]
+    assert re.search(r"running\s+slurm job 78 \(pid \d+ on .*training to step 8; no checkpoint yet", lines[running.name])
+    # sacct is not installed here: the directory's answer, and the cluster's state said to be unknown.
+    assert "pending" in lines[pending.name] and "job 77" in lines[pending.name] and "SLURM state: UNKNOWN" in lines[pending.name]
+    assert "interrupted" in lines[interrupted.name] and "run the grid command again" in lines[interrupted.name]
+    assert "not run" in lines[not_run.name]
+
+
+def _fake_slurm(bin_dir: Path, capture: Path) -> None:
+    bin_dir.mkdir()
+    (bin_dir / "srun").write_text("#!/bin/sh\nexit 0\n")
+    (bin_dir / "sbatch").write_text(f'#!/bin/sh\ncp "$1" "{capture}"\necho "Submitted batch job 4242"\n')
+    for name in ("srun", "sbatch"):
+        (bin_dir / name).chmod(0o755)
+
+
+def test_slurm_submission_is_the_sbatch_script_submitit_writes(tmp_path, real_lift_dataset, monkeypatch):
+    runs, capture = tmp_path / "runs", tmp_path / "submitted.sh"
+    _fake_slurm(tmp_path / "bin", capture)
+    monkeypatch.setenv("PATH", f"{tmp_path / 'bin'}{os.pathsep}{os.environ['PATH']}")
+    argv = grid_argv(real_lift_dataset, runs) + [
+        "--launcher", "slurm", "--partition", "gpu", "--processes", "2", "--gpus-per-cell", "2", "--cpus-per-cell", "12",
+        "--mem-gb", "48",
+        "--time-min", "120", "--signal-delay-s", "300", "--sbatch", "account=robots", "--sbatch", "constraint=a100",
+        "--job-setup", "module load cuda/12.4", "--no-progress"]  # fmt: skip
+
+    code, dry = main_captured(argv + ["--dry-run"])
+    assert code == 0, dry
+    assert not capture.exists()  # a dry run submits nothing
+    code, output = main_captured(argv)
+    assert code == 0, output
+    assert "lift/resnet18/scratch: submitted as job 4242" in output and "grid --status" in output
+
+    script = capture.read_text()
+    assert script.strip() in dry  # what --dry-run shows is what was submitted
+    for line in ("#SBATCH --partition=gpu", "#SBATCH --gpus-per-node=2", "#SBATCH --cpus-per-task=12",
+                 "#SBATCH --mem=48GB", "#SBATCH --time=120", "#SBATCH --signal=USR2@300", "#SBATCH --account=robots",
+                 "#SBATCH --constraint=a100", "#SBATCH --job-name=lerobot-dinov3:lift/resnet18/scratch",
+                 "#SBATCH --nodes=1", "#SBATCH --ntasks-per-node=1", "module load cuda/12.4"):  # fmt: skip
+        assert line in script.splitlines(), (line, script)
+    assert re.search(r"srun .* -u -m submitit\.core\._submit .*\.submitit/%j", script)
+    assert (runs / ".submitit" / "4242" / "4242_submitted.pkl").is_file()
+    cell = C.Cell(runs, "lift", "resnet18", "scratch")
+    assert cell.status()["status"] == C.PENDING and cell.status()["job_id"] == "4242"
+    assert json.loads((runs / "jobs.json").read_text())[cell.name]["job_id"] == "4242"
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--launcher", "local", "--partition", "gpu"], "apply to --launcher slurm"),
+    (["--launcher", "slurm", "--sbatch", "account"], "--sbatch expects KEY=VALUE"),
+    (["--launcher", "slurm", "--time-min", "2", "--signal-delay-s", "300"], "must be shorter than --time-min"),
+    (["--processes", "0"], "--processes must be positive"),
+])  # fmt: skip
+def test_bad_cluster_flags(tmp_path, real_lift_dataset, extra, message):
+    code, output = main_captured(grid_argv(real_lift_dataset, tmp_path / "runs") + extra)
+    assert code == 2 and message in output, output
+
+
+# ---- slow: real jobs -----------------------------------------------------------------------------------
+
+
+def _two_cells(dataset: Path, runs: Path, pretrained: Path) -> list[str]:
+    argv = grid_argv(dataset, runs)
+    argv[argv.index("--regimes") + 1] = "scratch,frozen"
+    return argv + [f"--pretrained=resnet18={pretrained}", "--no-progress"]
+
+
+def _report_rows(runs: Path) -> list[dict]:
+    code, output = main_captured(["report", str(runs), "--no-plots"])
+    assert code == 0, output
+    return list(csv.DictReader((runs / "report" / "cells.csv").open()))
+
+
+@pytest.fixture(scope="module")
+def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
+    """The same 2 cells run twice: as submitit-local jobs with --processes 2, the scratch cell preempted
+    (SIGUSR2, as SLURM signals a job) once its first checkpoint exists; and with --launcher local."""
+    root = tmp_path_factory.mktemp("grid_jobs")
+    jobs_runs, local_runs = root / "jobs", root / "local"
+    scratch = C.Cell(jobs_runs, "lift", "resnet18", "scratch")
+    frozen = C.Cell(jobs_runs, "lift", "resnet18", "frozen")
+    argv = _two_cells(real_lift_dataset, jobs_runs, pretrained_dirs["resnet18"])
+    seen = {"both_running": False, "preempted_at": None}
+    with (root / "jobs.log").open("w") as log:
+        proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv, "--launcher", "submitit-local",
+                                 "--processes", "2"], env=subprocess_env(), stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)  # fmt: skip
+        try:
+            deadline = time.monotonic() + 600
+            while proc.poll() is None and time.monotonic() < deadline:
+                runners = holder(scratch.dir), holder(frozen.dir)
+                seen["both_running"] |= all(r is not None for r in runners)
+                if seen["preempted_at"] is None and runners[0] and scratch.checkpoints():
+                    seen["preempted_at"] = sorted(scratch.checkpoints())
+                    os.kill(runners[0]["pid"], signal.SIGUSR2)
+                time.sleep(0.1)
+            proc.wait(timeout=max(1.0, deadline - time.monotonic()))
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    seen["code"], seen["log"] = proc.returncode, (root / "jobs.log").read_text()
+    code, output = main_captured(_two_cells(real_lift_dataset, local_runs, pretrained_dirs["resnet18"]))
+    assert code == 0, output[-4000:]
+    return jobs_runs, local_runs, seen
+
+
+@pytest.mark.slow
+def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs):
+    runs, _, seen = cluster_runs
+    assert seen["code"] == 0, seen["log"][-4000:]
+    assert seen["both_running"], "the two cells never ran at the same time"
+    assert seen["preempted_at"] == [SAVE_EVERY], seen
+    jobs = json.loads((runs / "jobs.json").read_text())
+    assert len({entry["job_id"] for entry in jobs.values()}) == 2
+    scratch = C.Cell(runs, "lift", "resnet18", "scratch")
+    train_log = (scratch.logs_dir / "train.log").read_text()
+    assert "===== interrupted; the command was terminated" in train_log
+    assert f"===== grid: resuming from checkpoint {SAVE_EVERY:06d}" in train_log
+    submitit_log = "".join(p.read_text() for p in (runs / ".submitit").rglob("*_log.*"))
+    assert "Requeued job" in submitit_log
+    for regime in ("scratch", "frozen"):
+        cell = C.Cell(runs, "lift", "resnet18", regime)
+        assert cell.is_done(), cell.status()
+        assert sorted(cell.evals()) == [("test", STEPS), ("train", STEPS)]
+        state = json.loads((cell.checkpoints()[STEPS] / "training_state" / "training_step.json").read_text())
+        assert state["num_processes"] == 2 and state["step"] == STEPS
+        assert holder(cell.dir) is None
+
+
+@pytest.mark.slow
+def test_the_jobs_report_equals_the_local_one(cluster_runs):
+    """Same cells, same seeds, same rows. The success counts could differ only through training itself:
+    2 DDP processes see a batch of 2 x 2, and the preempted cell's resumed run draws its data in a
+    different order; 8 steps are far too few for any success either way."""
+    jobs_runs, local_runs, _ = cluster_runs
+    jobs_rows, local_rows = _report_rows(jobs_runs), _report_rows(local_runs)
+    key = ["task", "encoder", "regime", "split", "status", "step", "selected", "n_episodes", "paper"]
+    assert [[r[k] for k in key] for r in jobs_rows] == [[r[k] for k in key] for r in local_rows]
+    assert len(jobs_rows) == 4
+    assert [r["successes"] for r in jobs_rows] == [r["successes"] for r in local_rows]
