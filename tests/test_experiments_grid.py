@@ -205,27 +205,49 @@ def main_captured(argv: list[str]) -> tuple[int, str]:
     return code, buf.getvalue()
 
 
+def _kill_when(argv: list[str], log_path: Path, ready, delay_s: float) -> bool:
+    """Run the grid as a user would, in its own process group, and SIGKILL the whole group (grid, lerobot-train
+    or lerobot-eval) `delay_s` after `ready()` first holds. Returns whether it was still running then."""
+    with log_path.open("w") as log:
+        proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv], env=subprocess_env(HF_TOKEN=TOKEN),
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
+        try:
+            deadline = time.monotonic() + 240
+            while not ready() and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(delay_s)
+            alive = proc.poll() is None
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    return alive
+
+
 @pytest.fixture(scope="module")
 def grid_runs(tmp_path_factory, real_lift_dataset):
+    """The grid killed three times with SIGKILL (the whole process group) at moments that fall in training and
+    in evaluation, then run to the end, then run once more (the finished cell is skipped)."""
+    import random
+
     runs = tmp_path_factory.mktemp("grid_e2e") / "runs"
     cell = C.Cell(runs, "lift", "resnet18", "scratch")
-    logs = {}
+    argv = grid_argv(real_lift_dataset, runs)
+    rng = random.Random(0)
+    eval_log = cell.logs_dir / f"eval_test_step_{STEPS:06d}.log"
+    train_log = cell.logs_dir / "train.log"
+    logs = {"kills": []}
 
-    # 1: the command a user runs, in its own process group, killed (SIGKILL to the whole group: grid and
-    # lerobot-train) as soon as the first checkpoint is complete
-    with (runs.parent / "run1.log").open("w") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *grid_argv(real_lift_dataset, runs)],
-                                env=subprocess_env(HF_TOKEN=TOKEN), stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True)  # fmt: skip
-        deadline = time.monotonic() + 240
-        while not cell.checkpoints() and proc.poll() is None and time.monotonic() < deadline:
-            time.sleep(0.1)
-        logs["killed_at"] = sorted(cell.checkpoints())
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+    # 1: as soon as the first checkpoint is complete (mid-training)
+    logs["kills"].append(_kill_when(argv, runs.parent / "run1.log", lambda: bool(cell.checkpoints()), 0.0))
+    logs["killed_at"] = sorted(cell.checkpoints())
     logs["run1"] = (runs.parent / "run1.log").read_text()
+    # 2: at a random moment once the resumed lerobot-train has started; 3: at a random moment in evaluation
+    resumed = lambda: train_log.is_file() and train_log.read_text().count("===== 20") >= 2  # noqa: E731
+    logs["kills"].append(_kill_when(argv, runs.parent / "run_kill2.log", resumed, rng.uniform(0.0, 10.0)))
+    logs["kills"].append(_kill_when(argv, runs.parent / "run_kill3.log", eval_log.is_file, rng.uniform(2.0, 8.0)))
 
-    # 2: resumes the training, then evaluates; 3: skips the finished cell; then the report. In this process
+    # 4: resumes and finishes; 5: skips the finished cell; then the report. In this process
     # (the subprocesses it starts are the real console scripts) to spare two interpreter start-ups.
     saved = os.environ.get("HF_TOKEN")
     os.environ["HF_TOKEN"] = TOKEN
@@ -245,11 +267,14 @@ def grid_runs(tmp_path_factory, real_lift_dataset):
 def test_killed_training_resumes_from_its_checkpoint(grid_runs):
     runs, cell, logs = grid_runs
     assert logs["killed_at"] == [SAVE_EVERY], f"expected to kill after the first checkpoint: {logs['killed_at']}"
+    assert logs["kills"] == [True, True, True], f"every kill must land on a running grid: {logs['kills']}"
     assert "lift/resnet18/scratch train" in logs["run1"] and "cell" in logs["run1"]  # tqdm over cells
     code, output = logs["run2"]
     assert code == 0, output[-4000:]
-    assert f"resuming training from step {SAVE_EVERY}" in output
     train_log = (cell.logs_dir / "train.log").read_text()
+    # Every resume (after kill 1, and after kill 2 if it landed before the last checkpoint) starts from the
+    # one complete checkpoint there was.
+    assert set(re.findall(r"===== grid: resuming from checkpoint (\d+)", train_log)) == {f"{SAVE_EVERY:06d}"}
     first, _, resumed = train_log.partition(f"===== grid: resuming from checkpoint {SAVE_EVERY:06d}")
     assert resumed, train_log[-3000:]
     assert "--resume=true" in resumed and f"checkpoints/{SAVE_EVERY:06d}/pretrained_model/train_config.json" in resumed
@@ -266,8 +291,9 @@ def test_grid_evaluates_test_and_train_rows(grid_runs):
     assert sorted(cell.evals()) == [("test", STEPS), ("train", STEPS)]
     for split in ("test", "train"):
         info = json.loads((cell.eval_dir(split, STEPS) / "eval_info.json").read_text())
-        assert info["overall"]["n_episodes"] == 2
-        assert list((cell.eval_dir(split, STEPS) / "videos").rglob("*.mp4"))
+        # Exactly the episodes asked for, once each: an evaluation a kill interrupted was redone from scratch.
+        assert info["overall"]["n_episodes"] == 2 and len(info["per_task"][0]["metrics"]["successes"]) == 2
+        assert len(list((cell.eval_dir(split, STEPS) / "videos").rglob("*.mp4"))) == 2
         log = (cell.logs_dir / f"eval_{split}_step_{STEPS:06d}.log").read_text()
         assert ("--seed=100000" in log) == (split == "test")
         assert ("--env.init_states_path=" in log) == (split == "train")
@@ -281,9 +307,11 @@ def test_second_run_skips_the_finished_cell(grid_runs):
     code, output = logs["run3"]
     assert code == 0, output[-3000:]
     assert "lift/resnet18/scratch: skipped" in output and "1 skipped" in output
-    headers = (cell.logs_dir / "train.log").read_text().count("===== 20")
-    assert headers == 2  # the killed run and the resumed one; nothing started for the skipped cell
-    assert (cell.logs_dir / f"eval_test_step_{STEPS:06d}.log").read_text().count("===== 20") == 1
+    train_runs = (cell.logs_dir / "train.log").read_text().count("===== 20")
+    eval_runs = (cell.logs_dir / f"eval_test_step_{STEPS:06d}.log").read_text().count("===== 20")
+    # The run that finished started training only if kill 2 landed before the last checkpoint, and kill 3
+    # always interrupted an evaluation; the skipped run started nothing.
+    assert 2 <= train_runs <= 3 and eval_runs == 2, (train_runs, eval_runs)
 
 
 @pytest.mark.slow

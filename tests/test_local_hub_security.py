@@ -257,3 +257,146 @@ def test_a_commit_killed_midway_leaves_the_previous_revision(hub, monkeypatch):
     assert _commit(hub, "lab/model", [("config.json", b"after")], LAB)[0] == 200
     assert _repo_files(hub)["config.json"] == b"after"
     assert not list((hub.hub.root / "lab" / "model" / ".revisions").glob("*.partial"))
+
+
+# ---- concurrent pushes and a server process killed mid-push ---------------------------------------------
+
+
+def _push_code(folder) -> str:
+    return (f"from huggingface_hub import HfApi; HfApi().upload_folder(repo_id='lab/model', folder_path={str(folder)!r}, "
+            f"commit_message='push from {folder.name}')")  # fmt: skip
+
+
+def _client_env(url: str) -> dict:
+    env = subprocess_env(HF_ENDPOINT=url, HF_HUB_DISABLE_XET="1", HF_TOKEN=LAB)
+    env.pop("HF_HUB_OFFLINE")
+    return env
+
+
+def test_concurrent_pushes_to_one_repo_land_whole_one_after_the_other(hub, tmp_path_factory):
+    """Two real clients push folders with the same file names at once (a config and an LFS-sized weights
+    file each) while a reader takes snapshots: both commits land, and no snapshot pairs one push's config
+    with the other's weights."""
+    import os
+    import threading
+
+    from lerobot_dinov3.experiments.local_hub import LFS_THRESHOLD
+
+    pushes, upload_root = {}, tmp_path_factory.mktemp("pushes")
+    for name in ("push_a", "push_b"):
+        folder = upload_root / name
+        folder.mkdir()
+        (folder / "config.json").write_text(json.dumps({"from": name}))
+        (folder / "weights.bin").write_bytes(name.encode() + os.urandom(LFS_THRESHOLD + 1024))
+        pushes[name] = folder
+    stop, mixed, seen = threading.Event(), [], set()
+
+    def read() -> None:
+        while not stop.is_set():
+            _, tree = hub.hub.snapshot("lab/model")
+            config, weights = tree / "config.json", tree / "weights.bin"
+            if weights.exists():
+                pair = (json.loads(config.read_text())["from"], weights.read_bytes()[:6].decode())
+                seen.add(pair)
+                if pair[0] != pair[1]:
+                    mixed.append(pair)
+
+    reader = threading.Thread(target=read)
+    reader.start()
+    try:
+        procs = [subprocess.Popen([sys.executable, "-c", _push_code(folder)], env=_client_env(hub.url),
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+                 for folder in pushes.values()]  # fmt: skip
+        outputs = [proc.communicate(timeout=300)[0] for proc in procs]
+    finally:
+        stop.set()
+        reader.join()
+    assert all(proc.returncode == 0 for proc in procs), outputs
+    assert not mixed and seen
+    summaries = [c["summary"] for c in hub.hub.commits("lab/model")]
+    assert "push from push_a" in summaries and "push from push_b" in summaries
+    final = _repo_files(hub)
+    winner = json.loads(final["config.json"])["from"]
+    assert final["weights.bin"] == (pushes[winner] / "weights.bin").read_bytes()  # the last push, whole
+    assert not list(hub.hub.root.rglob("*.partial"))
+    _nothing_outside(hub)
+
+
+def _start_server(root, tokens_file, port: int = 0) -> tuple[subprocess.Popen, str]:
+    proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.experiments.local_hub", "--root", str(root),
+                             "--port", str(port), "--tokens", str(tokens_file)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=subprocess_env())  # fmt: skip
+    for line in proc.stdout:
+        if line.startswith("Local Hub serving"):
+            return proc, line.rsplit(" at ", 1)[1].strip()
+    raise AssertionError(f"the server did not start: {proc.wait()}")
+
+
+def test_a_server_killed_mid_push_keeps_the_previous_revision(tmp_path):
+    """The real server process, SIGKILLed while an LFS upload's body is half sent, and then four times at
+    random moments during commits of 200 files: after each restart the repo serves the previous revision
+    or the new one whole, never a mix, nothing half-written is left or served, and the next push lands."""
+    import random
+    import time
+    from types import SimpleNamespace
+
+    root, tokens_file = tmp_path / "registry", tmp_path / "tokens.json"
+    tokens_file.write_text(json.dumps({LAB: ["lab"]}))
+    proc, url = _start_server(root, tokens_file)
+    server = SimpleNamespace(url=url)
+    try:
+        assert _request(server, "POST", "/api/repos/create", {"name": "model", "organization": "lab"}, LAB)[0] == 200
+        assert _commit(server, "lab/model", [("config.json", b"v0")], LAB)[0] == 200
+
+        data = b"x" * (4 * 1024 * 1024)
+        oid = hashlib.sha256(data).hexdigest()
+        batch = {"operation": "upload", "transfers": ["basic"], "objects": [{"oid": oid, "size": len(data)}]}
+        status, body, _ = _request(server, "POST", "/lab/model.git/info/lfs/objects/batch", batch, LAB)
+        href = json.loads(body)["objects"][0]["actions"]["upload"]["href"]
+        conn = http.client.HTTPConnection(url.removeprefix("http://"), timeout=30)
+        conn.putrequest("PUT", href.removeprefix(url))
+        conn.putheader("Content-Length", str(len(data)))
+        conn.endheaders()
+        conn.send(data[: len(data) // 2])
+        time.sleep(0.3)
+        proc.kill()
+        proc.wait()
+        conn.close()
+
+        proc, url = _start_server(root, tokens_file)
+        server.url = url
+        assert _request(server, "GET", "/lab/model/resolve/main/config.json")[1] == b"v0"
+        assert not (root / ".lfs" / oid).exists() and not list(root.rglob("*.partial"))
+        status, body, _ = _request(server, "POST", "/lab/model.git/info/lfs/objects/batch", batch, LAB)
+        assert "upload" in json.loads(body)["objects"][0]["actions"]  # asked for again, from scratch
+
+        rng = random.Random(0)
+        for kill in range(1, 5):
+            files = [(f"f{n:03d}.txt", f"v{kill}".encode() * 2000) for n in range(200)]
+            previous = _request(server, "GET", "/api/models/lab/model/tree/main")[1]
+            sender = __import__("threading").Thread(target=lambda: _try_commit(server, files))
+            sender.start()
+            time.sleep(rng.uniform(0.0, 0.4))
+            proc.kill()
+            proc.wait()
+            sender.join()
+            proc, url = _start_server(root, tokens_file)
+            server.url = url
+            tree = {e["path"]: e["oid"] for e in json.loads(_request(server, "GET", "/api/models/lab/model/tree/main")[1])}
+            contents = {_request(server, "GET", f"/lab/model/resolve/main/{p}")[1] for p in tree if p.startswith("f")}
+            assert tree == {e["path"]: e["oid"] for e in json.loads(previous)} or contents == {files[0][1]}, kill
+            assert len(contents) <= 1, f"kill {kill}: a mix of revisions is served"
+            assert not list(root.rglob("*.partial")), f"kill {kill}: half-written files left"
+        assert not list(root.rglob("*.partial"))
+        assert _commit(server, "lab/model", [("config.json", b"after the kills")], LAB)[0] == 200
+        assert _request(server, "GET", "/lab/model/resolve/main/config.json")[1] == b"after the kills"
+    finally:
+        proc.kill()
+        proc.wait()
+
+
+def _try_commit(server, files) -> None:
+    try:
+        _commit(server, "lab/model", files, LAB)
+    except (ConnectionError, http.client.HTTPException, OSError):
+        pass  # the server was killed under it

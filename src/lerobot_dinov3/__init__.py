@@ -1,11 +1,9 @@
 """DINOv3 vision encoders for LeRobot diffusion policies.
 
-LeRobot imports this package (through the `lerobot_policy_dinov3` shim) at the start of every script, so
-it only registers config classes; models, simulators and converters are imported when used.
+Importing this package does nothing else: it is imported by every worker, server and command of ours,
+most of which need neither torch nor LeRobot. Registering `--policy.type=diffusion_dinov3` and
+`--env.type=robomimic|pusht_dp` with LeRobot is the job of the `lerobot_policy_dinov3` plugin module, which
+LeRobot imports at the start of every script (and our own code imports where it needs the registration).
 """
 
-from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
-from lerobot_dinov3.envs import configs as _env_configs  # noqa: F401  (registers --env.type=robomimic|pusht_dp)
-
-__all__ = ["DiffusionDinov3Config"]
 __version__ = "0.1.0"

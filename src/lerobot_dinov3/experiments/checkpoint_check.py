@@ -42,7 +42,7 @@ def verify_pretrained_model(model_dir: Path) -> None:
 def _load_config(model_dir: Path):
     from lerobot.configs import PreTrainedConfig
 
-    import lerobot_dinov3  # noqa: F401  (registers the policy type)
+    import lerobot_policy_dinov3  # noqa: F401  (registers the policy type)
 
     path = model_dir / "config.json"
     try:

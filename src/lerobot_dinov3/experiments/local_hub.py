@@ -20,7 +20,8 @@ What it protects:
 - Request bodies are size-limited (413 beyond), and the server binds to loopback unless told otherwise.
 - A commit is atomic: it is built as a new revision (hard links to the unchanged files) and made current
   by one rename, so readers see the old revision or the new one, and a kill mid-commit leaves the old one.
-What it does not: TLS, users and passwords, rate limits.
+What it does not: TLS, users and passwords, rate limits, several server processes on one root (a server is
+its root's only writer).
 
     python -m lerobot_dinov3.experiments.local_hub --root ./registry --port 8765 --tokens tokens.json
 """
@@ -97,10 +98,22 @@ class LocalHub:
         self.root = Path(root)
         self.root.mkdir(parents=True, exist_ok=True)
         (self.root / ".lfs").mkdir(exist_ok=True)
+        self._clear_partial_writes()
         self.lock = threading.Lock()
         self.tokens = dict(tokens or {})
         self.private_reads = private_reads
         self.uploads: dict[str, str] = {}  # one-time LFS upload ticket -> the object id it may write
+
+    def _clear_partial_writes(self) -> None:
+        """Remove what a killed server left half-written: LFS uploads, revisions being built, head and history
+        files being replaced. None of it is ever served (objects, revisions and the head are read only under
+        their final names); a server is its root's only writer, so at start-up all of it is stale."""
+        for partial in (self.root / ".lfs").glob("*.partial"):
+            partial.unlink()
+        for partial in self.root.glob("*/*/.revisions/*.partial"):
+            shutil.rmtree(partial)
+        for partial in [*self.root.glob("*/*/.head.partial"), *self.root.glob("*/*/.commits.json.partial")]:
+            partial.unlink()
 
     # ---- access --------------------------------------------------------------------------------------
 
@@ -371,7 +384,8 @@ class _Handler(BaseHTTPRequestHandler):
         with self.hub.lock:
             self.hub.uploads.pop(ticket, None)
         target = self.hub.lfs_object(oid)
-        tmp = target.with_suffix(".partial")
+        # Unique per upload: two pushes may send the same object at once.
+        tmp = target.with_name(f"{oid}.{threading.get_ident()}.{time.monotonic_ns()}.partial")
         tmp.write_bytes(data)
         tmp.replace(target)
         self._send(HTTPStatus.OK, {})

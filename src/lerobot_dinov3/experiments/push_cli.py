@@ -49,7 +49,7 @@ def push(run_dir: Path, repo_id: str, checkpoint: str = "last", private: bool = 
     from huggingface_hub.errors import HfHubHTTPError
     from lerobot.configs import PreTrainedConfig
 
-    import lerobot_dinov3  # noqa: F401  (registers the config type)
+    import lerobot_policy_dinov3  # noqa: F401  (registers the config type)
     from lerobot_dinov3.experiments.eval_results import find_eval_results
     from lerobot_dinov3.policy.model_card import build_model_card
 

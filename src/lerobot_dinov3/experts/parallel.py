@@ -7,12 +7,10 @@
   worker finished first: the same seed gives the same file.
 - At most a few attempts are in flight beyond what is still needed, so little work is thrown away when
   the last demo arrives.
-- Workers start light. `import lerobot_dinov3` registers the policy config with LeRobot and so pulls in
-  torch, transformers and lerobot (5-25 s per process on 2 busy cores), and a spawned child normally
-  re-imports the parent's main script (the `lerobot-dinov3` console script, which imports all of that).
-  A worker needs none of it: while the pool starts, the parent's main module is hidden, and the worker is
-  bootstrapped through builtins (`exec` / `eval`, which pickle by name) with a bare `lerobot_dinov3`
-  package object, so it imports only the simulator modules it actually runs.
+- Workers start light: they import only the simulator modules they run (`import lerobot_dinov3` itself
+  imports nothing). A spawned child normally re-imports the parent's main script, which may import torch
+  and LeRobot (5-25 s per process on 2 busy cores); while the pool starts, the parent's main module is
+  hidden, so children do not.
 """
 
 from __future__ import annotations
@@ -24,7 +22,6 @@ import sys
 import types
 from collections import deque
 from collections.abc import Iterator
-from pathlib import Path
 
 from lerobot_dinov3.experts.seeds import attempt_rng, attempt_seed
 
@@ -52,19 +49,6 @@ def _init(kind, task, seed, render):
 def _run(seed: int, attempt: int):
     env_seed = attempt_seed(seed, attempt)
     return attempt, env_seed, _WORKER.attempt(env_seed, attempt_rng(seed, attempt))
-
-
-_PACKAGE_DIR = str(Path(__file__).resolve().parents[1])
-_BOOTSTRAP = """
-import builtins, sys, types
-if "lerobot_dinov3" not in sys.modules:
-    package = types.ModuleType("lerobot_dinov3")
-    package.__path__ = [{package_dir!r}]
-    sys.modules["lerobot_dinov3"] = package
-from lerobot_dinov3.experts import parallel
-parallel._init({kind!r}, {task!r}, {seed!r}, {render!r})
-builtins._lerobot_dinov3_attempt = parallel._run
-"""
 
 
 @contextlib.contextmanager
@@ -98,15 +82,14 @@ def attempts(kind: str, task: str | None, num_demos: int, seed: int, workers: in
         return
 
     ctx = mp.get_context("spawn")
-    bootstrap = _BOOTSTRAP.format(package_dir=_PACKAGE_DIR, kind=kind, task=task, seed=int(seed), render=bool(render))
     with _main_module_hidden():
-        pool = ctx.Pool(workers, initializer=exec, initargs=(bootstrap,))
+        pool = ctx.Pool(workers, initializer=_init, initargs=(kind, task, int(seed), bool(render)))
     try:
         in_flight: deque = deque()
         submitted = kept = 0
         while kept < num_demos:
             while submitted < max_attempts and len(in_flight) < min(2 * workers, num_demos - kept + workers - 1):
-                in_flight.append(pool.apply_async(eval, (f"_lerobot_dinov3_attempt({int(seed)}, {submitted})",)))
+                in_flight.append(pool.apply_async(_run, (int(seed), submitted)))
                 submitted += 1
             if not in_flight:
                 return
