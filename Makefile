@@ -13,6 +13,10 @@ export PYOPENGL_PLATFORM ?= egl
 export HF_HUB_DISABLE_XET ?= 1
 export TOKENIZERS_PARALLELISM ?= false
 
+# Two test processes, one test file each at a time (module fixtures are built once): on a 2-core machine
+# one process's interpreter start-ups and simulator builds overlap the other's work. TEST_WORKERS=0 runs
+# everything in this process.
+TEST_WORKERS ?= 2
 PYTEST_ARGS ?=
 DEMO_ARGS ?=
 
@@ -27,7 +31,7 @@ $(STAMP): pyproject.toml
 	@touch $@
 
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q $(PYTEST_ARGS)
+	$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 demo: $(STAMP)
 	$(VENV)/bin/python examples/demo.py $(DEMO_ARGS)

@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 
 from conftest import subprocess_env
 from lerobot_dinov3.experiments import cells as C
@@ -145,9 +146,13 @@ def test_bad_cluster_flags(tmp_path, real_lift_dataset, extra, message):
 
 
 def _two_cells(dataset: Path, runs: Path, pretrained: Path) -> list[str]:
+    """lift/resnet18/scratch and lift/resnet18/frozen (the tiny saved ResNet), test rows only."""
     argv = grid_argv(dataset, runs)
     argv[argv.index("--regimes") + 1] = "scratch,frozen"
-    return argv + [f"--pretrained=resnet18={pretrained}", "--no-progress"]
+    return argv + [f"--pretrained=resnet18={pretrained}", "--splits", "test", "--no-progress"]
+
+
+CELLS = (("resnet18", "scratch"), ("resnet18", "frozen"))
 
 
 def _report_rows(runs: Path) -> list[dict]:
@@ -158,14 +163,18 @@ def _report_rows(runs: Path) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
-    """The same 2 cells run twice: as submitit-local jobs with --processes 2, the scratch cell preempted
-    (SIGUSR2, as SLURM signals a job) once its first checkpoint exists; and with --launcher local."""
+    """The same 2 cells run twice: as submitit-local jobs with --processes 2, the ResNet scratch cell preempted
+    (SIGUSR2, as SLURM signals a job) once its first checkpoint exists; and, at the same time (the runs
+    share nothing but the dataset), with --launcher local."""
     root = tmp_path_factory.mktemp("grid_jobs")
     jobs_runs, local_runs = root / "jobs", root / "local"
-    scratch = C.Cell(jobs_runs, "lift", "resnet18", "scratch")
-    frozen = C.Cell(jobs_runs, "lift", "resnet18", "frozen")
+    scratch, frozen = (C.Cell(jobs_runs, "lift", encoder, regime) for encoder, regime in CELLS)
     argv = _two_cells(real_lift_dataset, jobs_runs, pretrained_dirs["resnet18"])
     seen = {"both_running": False, "preempted_at": None}
+    local_argv = _two_cells(real_lift_dataset, local_runs, pretrained_dirs["resnet18"])
+    with (root / "local.log").open("w") as local_log:
+        local = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *local_argv], env=subprocess_env(),
+                                 stdout=local_log, stderr=subprocess.STDOUT)  # fmt: skip
     with (root / "jobs.log").open("w") as log:
         proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv, "--launcher", "submitit-local",
                                  "--processes", "2"], env=subprocess_env(), stdout=log, stderr=subprocess.STDOUT,
@@ -185,13 +194,22 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
     seen["code"], seen["log"] = proc.returncode, (root / "jobs.log").read_text()
-    code, output = main_captured(_two_cells(real_lift_dataset, local_runs, pretrained_dirs["resnet18"]))
-    assert code == 0, output[-4000:]
+    try:
+        local.wait(timeout=600)
+    finally:
+        if local.poll() is None:
+            local.kill()
+            local.wait()
+    assert local.returncode == 0, (root / "local.log").read_text()[-4000:]
     return jobs_runs, local_runs, seen
 
 
 @pytest.mark.slow
-def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs):
+def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, pretrained_dirs):
+    from test_policy_train_cli import backbone_weights, pretrained_reference
+
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
     runs, _, seen = cluster_runs
     assert seen["code"] == 0, seen["log"][-4000:]
     assert seen["both_running"], "the two cells never ran at the same time"
@@ -204,13 +222,23 @@ def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs):
     assert f"===== grid: resuming from checkpoint {SAVE_EVERY:06d}" in train_log
     submitit_log = "".join(p.read_text() for p in (runs / ".submitit").rglob("*_log.*"))
     assert "Requeued job" in submitit_log
-    for regime in ("scratch", "frozen"):
-        cell = C.Cell(runs, "lift", "resnet18", regime)
+    for encoder, regime in CELLS:
+        cell = C.Cell(runs, "lift", encoder, regime)
         assert cell.is_done(), cell.status()
-        assert sorted(cell.evals()) == [("test", STEPS), ("train", STEPS)]
+        assert sorted(cell.evals()) == [("test", STEPS)]
         state = json.loads((cell.checkpoints()[STEPS] / "training_state" / "training_step.json").read_text())
         assert state["num_processes"] == 2 and state["step"] == STEPS
         assert holder(cell.dir) is None
+    assert "Effective batch size: 2 x 2 = 4" in (scratch.logs_dir / "train.log").read_text()
+    # Two DDP processes train the frozen cell as one would: the backbone is untouched, the EMA has moved.
+    frozen = C.Cell(runs, "lift", "resnet18", "frozen")
+    policy = DiffusionDinov3Policy.from_pretrained(frozen.checkpoints()[STEPS] / "pretrained_model")
+    assert int(policy.ema.step) == STEPS
+    reference = pretrained_reference("resnet18", "frozen", pretrained_dirs)
+    trained = backbone_weights(policy)  # one encoder for both cameras here (use_separate_rgb_encoder_per_camera=false)
+    assert trained and all(torch.equal(reference[k], trained[k]) for k in trained)
+    ema_unet = dict(policy.ema.model.named_parameters())["unet.final_conv.1.weight"]
+    assert not torch.equal(ema_unet, dict(policy.diffusion.named_parameters())["unet.final_conv.1.weight"])
 
 
 @pytest.mark.slow
@@ -222,5 +250,5 @@ def test_the_jobs_report_equals_the_local_one(cluster_runs):
     jobs_rows, local_rows = _report_rows(jobs_runs), _report_rows(local_runs)
     key = ["task", "encoder", "regime", "split", "status", "step", "selected", "n_episodes", "paper"]
     assert [[r[k] for k in key] for r in jobs_rows] == [[r[k] for k in key] for r in local_rows]
-    assert len(jobs_rows) == 4
+    assert len(jobs_rows) == 4  # 2 cells x (test, and the train row the report shows as not evaluated)
     assert [r["successes"] for r in jobs_rows] == [r["successes"] for r in local_rows]

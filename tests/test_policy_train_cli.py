@@ -110,28 +110,3 @@ def test_lerobot_train_gated_weights_offline_is_one_clear_message(tmp_path, tiny
     # No stack frames from inside the Hub client or transformers' loading code.
     frames = re.findall(r'File "([^"]+)"', result.stderr)
     assert frames and not [f for f in frames if "huggingface_hub" in f or "/transformers/" in f]
-
-
-def test_accelerate_two_process_ddp_with_ema_and_frozen_encoder(tmp_path, tiny_dataset, pretrained_dirs):
-    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
-
-    output = tmp_path / "ddp"
-    extra = ["--policy.encoder_regime=frozen", f"--policy.pretrained_encoder={pretrained_dirs['dinov3_vits16']}"]
-    # accelerate's `--cpu` launcher starts a single process whatever --num_processes says; its torchrun
-    # launcher (`--multi_gpu`) starts two, which fall back to DDP over gloo on a machine without GPUs.
-    cmd = [lerobot_script("accelerate"), "launch", "--multi_gpu", "--num_processes", "2", "--num_machines", "1",
-           "--mixed_precision", "no", "--dynamo_backend", "no", lerobot_script("lerobot-train"),
-           *train_args(tiny_dataset, output, *extra)]  # fmt: skip
-    result = run(cmd, timeout=400)
-    assert result.returncode == 0, result.stderr[-4000:]
-    state = json.loads((checkpoint(output).parent / "training_state" / "training_step.json").read_text())
-    assert state["num_processes"] == 2
-    assert "Effective batch size: 4 x 2 = 8" in result.stdout + result.stderr
-    policy = DiffusionDinov3Policy.from_pretrained(checkpoint(output))
-    assert int(policy.ema.step) == STEPS
-    reference = pretrained_reference("dinov3_vits16", "frozen", pretrained_dirs)
-    trained = backbone_weights(policy)
-    assert all(torch.equal(reference[k], trained[k]) for k in reference)
-    ema_unet = dict(policy.ema.model.named_parameters())["unet.final_conv.1.weight"]
-    live_unet = dict(policy.diffusion.named_parameters())["unet.final_conv.1.weight"]
-    assert not torch.equal(ema_unet, live_unet)

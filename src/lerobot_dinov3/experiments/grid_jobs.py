@@ -14,7 +14,8 @@ finished evaluations, so nothing is lost beyond the steps since the last checkpo
 `slurm` submits and returns (`--wait` to wait); `submitit-local` runs the jobs as concurrent processes on
 this machine through submitit's local executor (a multi-GPU workstation, or trying the SLURM path without a
 cluster) and always waits. submitit's own files (the pickled job, the sbatch script, the job's stdout and
-stderr) are under RUNS_DIR/.submitit/<job id>/; `RUNS_DIR/jobs.json` maps each cell to its latest job.
+stderr) are under RUNS_DIR/.submitit/<job id>/ (local jobs: .submitit/local/); `RUNS_DIR/jobs.json` maps each
+cell to its latest job.
 """
 
 from __future__ import annotations
@@ -104,10 +105,17 @@ def make_executor(plan, args):
     import submitit
 
     cluster = "slurm" if args.launcher == "slurm" else "local"
-    executor = submitit.AutoExecutor(folder=plan.runs_dir / SUBMITIT_DIR / "%j", cluster=cluster,
+    executor = submitit.AutoExecutor(folder=job_folder(plan.runs_dir, args.launcher), cluster=cluster,
                                      **{f"{cluster}_max_num_timeout": args.max_requeues})
     executor.update_parameters(**executor_parameters(args))
     return executor
+
+
+def job_folder(runs_dir: Path, launcher: str) -> Path:
+    """Where submitit keeps a job's files. SLURM: one directory per job (`%j`, which sbatch expands). Local
+    jobs share one directory (their files are prefixed by the job id): submitit's local controller opens its
+    log files before the per-job directory it would create exists."""
+    return runs_dir / SUBMITIT_DIR / ("%j" if launcher == "slurm" else "local")
 
 
 class CellJob:
@@ -172,8 +180,9 @@ def submit(plan, args, say) -> dict[str, object]:
         job = executor.submit(CellJob(args, cell.name))
         cell.dir.mkdir(parents=True, exist_ok=True)
         cell.set_status(C.PENDING, f"submitted as job {job.job_id}", job_id=job.job_id, launcher=args.launcher)
+        folder = str(job_folder(plan.runs_dir, args.launcher)).replace("%j", job.job_id)
         jobs_record[cell.name] = {"job_id": job.job_id, "launcher": args.launcher, "submitted": time.time(),
-                                  "folder": str(plan.runs_dir / SUBMITIT_DIR / job.job_id)}  # fmt: skip
+                                  "folder": folder}  # fmt: skip
         C.write_json_atomic(plan.runs_dir / JOBS_FILE, jobs_record)
         say(f"{cell.name}: submitted as job {job.job_id}")
         jobs[cell.name] = job
@@ -202,7 +211,7 @@ def slurm_state(runs_dir: Path, job_id: str) -> str:
     import submitit
 
     try:
-        return submitit.SlurmJob(folder=runs_dir / SUBMITIT_DIR / "%j", job_id=job_id).state
+        return submitit.SlurmJob(folder=job_folder(runs_dir, "slurm"), job_id=job_id).state
     except Exception:  # sacct failing is "cannot tell", not an error of the grid
         return "UNKNOWN"
 
@@ -216,7 +225,7 @@ def sbatch_script(plan, args) -> str:
         def affinity(cls) -> int:
             return 2  # writing the script needs no srun; only submitting does
 
-    executor = OfflineSlurmExecutor(folder=plan.runs_dir / SUBMITIT_DIR / "%j", max_num_timeout=args.max_requeues)
+    executor = OfflineSlurmExecutor(folder=job_folder(plan.runs_dir, "slurm"), max_num_timeout=args.max_requeues)
     params = executor_parameters(args)
     generic = {k: v for k, v in params.items() if not k.startswith(("slurm_", "local_"))}
     specific = {k[len("slurm_"):]: v for k, v in params.items() if k.startswith("slurm_")}
