@@ -24,8 +24,9 @@ import torch
 from train_step import machine
 
 
-def throughput(root: Path, workers: int, batches: int, batch_size: int, backend: str = "torchcodec",
-               decode_share: bool = False) -> tuple[float, float | None]:
+def throughput(
+    root: Path, workers: int, batches: int, batch_size: int, backend: str = "torchcodec", decode_share: bool = False
+) -> tuple[float, float | None]:
     """(samples/s, fraction of the loading time spent decoding video, measured only with 0 workers)."""
     from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata

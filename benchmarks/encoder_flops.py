@@ -25,9 +25,8 @@ import time
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from train_step import features, machine
-
 from lerobot_dinov3.policy.compiled_modules import frozen_weights_compilation
+from train_step import features, machine
 
 IMAGES, SIDE = 256, 76
 
@@ -105,7 +104,7 @@ def main() -> None:
                 for label, backward in passes[:1] if args.frozen_compile else passes:
                     # frozen: both variants run under the freezing patch, as a frozen backbone does; it only
                     # changes what dynamo traces, so the eager one is unaffected.
-                    runs = [lambda v=v: _run(v.backbone_features, images, precision, backward, args.frozen_compile)
+                    runs = [lambda v=v, p=precision, b=backward: _run(v.backbone_features, images, p, b, args.frozen_compile)
                             for v in variants.values()]  # fmt: skip
                     for kind, seconds in zip(variants, best_interleaved(runs, args.repeats), strict=True):
                         work = flops * (3 if backward else 1)  # backward ~ 2x the forward's matmuls

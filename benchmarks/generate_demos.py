@@ -88,8 +88,11 @@ def main() -> None:
             est = (startup + 60 * 199 / steady) / 60
             target = TARGET_MIN[task]
             verdict = "" if target is None else f" (target < {target:.0f} min: {'met' if est < target else 'MISSED'})"
-            print(f"{task}: {args.demos} demos, {workers} worker(s): {wall:.1f} s wall, {steady:.1f} demos/min "
-                  f"steady, start-up {startup:.0f} s; 200 demos ~ {est:.1f} min extrapolated{verdict}", flush=True)
+            print(
+                f"{task}: {args.demos} demos, {workers} worker(s): {wall:.1f} s wall, {steady:.1f} demos/min "
+                f"steady, start-up {startup:.0f} s; 200 demos ~ {est:.1f} min extrapolated{verdict}",
+                flush=True,
+            )
     sys.stdout.flush()
 
 

@@ -106,15 +106,18 @@ def main() -> None:
     if args.compile:
         for label, encoder in (("ResNet-18", "resnet18"), ("DINOv3 ViT-S/16", "dinov3_vits16")):
             cases[f"ours {label}, DDIM-10, compile_model"] = ours(
-                encoder, noise_scheduler_type="DDIM", num_inference_steps=10, compile_model=True)
+                encoder, noise_scheduler_type="DDIM", num_inference_steps=10, compile_model=True
+            )
     results = {name: statistics.median(t) for name, t in interleaved_latencies(cases, args.repeats).items()}
     reference = results["builtin diffusion ResNet-18, DDPM-100 (its default)"]
     print(f"\nmedian latency of one 8-action chunk at batch 1 ({args.repeats} interleaved rounds)")
     for name, seconds in results.items():
         print(f"  {name:<54s} {seconds * 1000:8.1f} ms   {reference / seconds:5.1f}x faster than built-in DDPM-100")
     megabytes, gigabytes_per_s, floor_ms = weight_floor(cases["ours ResNet-18, DDIM-10"], steps=10)
-    print(f"\nweight-streaming floor of DDIM-10: U-Net weights {megabytes:.0f} MB (fp32) read at {gigabytes_per_s:.1f} GB/s "
-          f"(measured now) x 10 steps = {floor_ms:.1f} ms, before any arithmetic or encoder")
+    print(
+        f"\nweight-streaming floor of DDIM-10: U-Net weights {megabytes:.0f} MB (fp32) read at {gigabytes_per_s:.1f} GB/s "
+        f"(measured now) x 10 steps = {floor_ms:.1f} ms, before any arithmetic or encoder"
+    )
 
 
 if __name__ == "__main__":

@@ -73,7 +73,8 @@ def main() -> None:
                 if "K=1 " in case.name:
                     for scale in (1, 4):
                         unet.setdefault((case.name, scale), []).append(
-                            unet_step(case.policy.diffusion, args.batch * scale, case.bf16))
+                            unet_step(case.policy.diffusion, args.batch * scale, case.bf16)
+                        )
     print(f"\nmedian seconds per training step (batch {args.batch}, {args.rounds} interleaved rounds)")
     medians = {case.name: statistics.median(case.times) for case in cases}
     for case in cases:
@@ -82,8 +83,10 @@ def main() -> None:
     print("\nthe U-Net alone (forward+backward), median seconds")
     for (name, scale), times in unet.items():
         share = statistics.median(times) / medians[name]
-        print(f"  {name.split(',')[0] + ' ' + name.split(' ')[-1]:<28s} batch {args.batch * scale:4d}: "
-              f"{statistics.median(times):6.3f} s ({share:.0%} of the K=1 step)")
+        print(
+            f"  {name.split(',')[0] + ' ' + name.split(' ')[-1]:<28s} batch {args.batch * scale:4d}: "
+            f"{statistics.median(times):6.3f} s ({share:.0%} of the K=1 step)"
+        )
 
 
 if __name__ == "__main__":

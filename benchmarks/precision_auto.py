@@ -48,8 +48,10 @@ def main() -> None:
     print("machine:", machine())
     cap = os.environ.get("ONEDNN_MAX_CPU_ISA")
     if cap:
-        print(f"# oneDNN capped at {cap} (ONEDNN_MAX_CPU_ISA), ATEN_CPU_CAPABILITY="
-              f"{os.environ.get('ATEN_CPU_CAPABILITY', 'unset')}: not a real AVX2-only CPU")
+        print(
+            f"# oneDNN capped at {cap} (ONEDNN_MAX_CPU_ISA), ATEN_CPU_CAPABILITY="
+            f"{os.environ.get('ATEN_CPU_CAPABILITY', 'unset')}: not a real AVX2-only CPU"
+        )
     print(f"# {time.strftime('%Y-%m-%d %H:%M')}  dataset {args.dataset}, batch {args.batch_size}, num_workers 2, "
           f"steps {args.warmup + 1}-{args.steps} timed, {args.rounds} interleaved rounds; "
           f"load average at start: {os.getloadavg()[0]:.2f}")  # fmt: skip

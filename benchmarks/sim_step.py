@@ -102,7 +102,10 @@ def main() -> None:
 
     print(f"# sim_step benchmark  {time.strftime('%Y-%m-%d %H:%M')}  {platform.node()}  cpus={os.cpu_count()}")
     print(f"# load average at start: {os.getloadavg()[0]:.2f}  MUJOCO_GL={os.environ['MUJOCO_GL']}")
-    print("# step = mean of %d steps with two 84x84 cameras (fast = MSAA and reflections off + frustum culling; fast columns: median of %d interleaved rounds); reset = mean of %d seeded resets" % (STEPS, ROUNDS, RESETS))
+    print(
+        f"# step = mean of {STEPS} steps with two 84x84 cameras (fast = MSAA and reflections off + frustum culling; "
+        f"fast columns: median of {ROUNDS} interleaved rounds); reset = mean of {RESETS} seeded resets"
+    )
     header = (
         f"{'task':8s} {'step fast ms':>12s} {'fast, no cull ms':>16s} {'step default ms':>15s} {'no-camera ms':>12s} {'reset fast ms':>13s} "
         f"{'reset default ms':>16s} {'make s':>7s} {'ep/min b=1':>10s} {'async b=2 step ms':>17s} {'ep/min b=2':>10s}"

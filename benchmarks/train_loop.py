@@ -85,8 +85,10 @@ def main() -> None:
         raise SystemExit(f"{args.dataset}: {frames} frames hold fewer than --steps {args.steps} full batches of "
                          f"{args.batch_size}; lower --steps")  # fmt: skip
     print("machine:", machine())
-    print(f"# {time.strftime('%Y-%m-%d %H:%M')}  dataset {args.dataset} ({frames} frames), batch {args.batch_size}, "
-          f"steps {args.warmup + 1}-{args.steps} timed; load average at start: {os.getloadavg()[0]:.2f}")
+    print(
+        f"# {time.strftime('%Y-%m-%d %H:%M')}  dataset {args.dataset} ({frames} frames), batch {args.batch_size}, "
+        f"steps {args.warmup + 1}-{args.steps} timed; load average at start: {os.getloadavg()[0]:.2f}"
+    )
     medians = {}
     with tempfile.TemporaryDirectory() as tmp:
         pretrained = save_random_pretrained(Path(tmp))["dinov3_vits16"]
@@ -111,8 +113,10 @@ def main() -> None:
         print(f"  {name:<38s} {step / plain:.2f}x with data loading, {medians[name][0] / plain:.2f}x update alone")
     frozen = sum(medians["frozen, cache + EMA + fused, workers=2"])
     best = min(finetune.values())
-    print(f"  frozen vs the fastest finetune loop: {best / frozen:.1f}x faster per step ({frozen:.2f} vs {best:.2f} s);"
-          f" vs plain fp32 finetune: {plain / frozen:.1f}x")
+    print(
+        f"  frozen vs the fastest finetune loop: {best / frozen:.1f}x faster per step ({frozen:.2f} vs {best:.2f} s);"
+        f" vs plain fp32 finetune: {plain / frozen:.1f}x"
+    )
     print(f"# load average at end: {os.getloadavg()[0]:.2f}")
 
 

@@ -124,8 +124,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3, help="timed rounds per case (after one warm-up)")
     parser.add_argument("--only", choices=["resnet18", "dinov3_vits16"], help="run one encoder's cases only")
-    parser.add_argument("--compile-modes", nargs="+", default=["reduce-overhead"],
-                        help="torch.compile modes of the all-options DINOv3 bf16 cases (frozen: the first only)")
+    parser.add_argument(
+        "--compile-modes",
+        nargs="+",
+        default=["reduce-overhead"],
+        help="torch.compile modes of the all-options DINOv3 bf16 cases (frozen: the first only)",
+    )
     args = parser.parse_args()
     torch.manual_seed(0)
     print("machine:", machine())

@@ -112,7 +112,7 @@ def test_abs_actions_reproduce_delta_path(rollout, converted, episode):
     finally:
         env.close()
     pos_err = np.linalg.norm(np.array(path) - pos, axis=1)
-    rot_err = [np.linalg.norm(A.Rotation.from_matrix(a @ b.T).as_rotvec()) for a, b in zip(path_ori, ori)]
+    rot_err = [np.linalg.norm(A.Rotation.from_matrix(a @ b.T).as_rotvec()) for a, b in zip(path_ori, ori, strict=True)]
     assert pos_err.max() < PATH_TOL_M, f"eef path off by up to {pos_err.max():.2e} m"
     assert max(rot_err) < ROT_TOL_RAD, f"eef orientation off by up to {max(rot_err):.2e} rad"
     # The arm really moved, so a match is not trivial.

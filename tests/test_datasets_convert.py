@@ -128,7 +128,7 @@ def test_robomimic_metadata(robomimic_converted, robomimic_file):
 def test_robomimic_demo_numbers_with_gaps_convert_in_numeric_order(tmp_path):
     """Filtered or merged robomimic files skip numbers; robomimic's loaders sort by the number, and so do we."""
     numbers, lengths = [0, 1, 2, 10], [9, 12, 8, 11]
-    demos = {f"demo_{i}": robomimic_demo(n, seed=i) for i, n in zip(numbers, lengths)}
+    demos = {f"demo_{i}": robomimic_demo(n, seed=i) for i, n in zip(numbers, lengths, strict=True)}
     masks = {"train": ["demo_10", "demo_0", "demo_2"], "valid": ["demo_1"], "subset": ["demo_10"]}
     src = write_robomimic(tmp_path / "gaps.hdf5", {k: demos[k] for k in ("demo_10", "demo_2", "demo_0", "demo_1")},
                           masks=masks)  # fmt: skip
@@ -136,7 +136,7 @@ def test_robomimic_demo_numbers_with_gaps_convert_in_numeric_order(tmp_path):
     ds = load(root, "test/robomimic")
     assert ds.num_episodes == 4 and len(ds) == sum(lengths)
     index = 0
-    for ep, (number, length) in enumerate(zip(numbers, lengths)):
+    for ep, (number, length) in enumerate(zip(numbers, lengths, strict=True)):
         demo = demos[f"demo_{number}"]
         for t in range(length):
             item = ds[index]
@@ -146,7 +146,9 @@ def test_robomimic_demo_numbers_with_gaps_convert_in_numeric_order(tmp_path):
                         demo["obs/agentview_image"], t)  # fmt: skip
             index += 1
     assert json.loads((root / "meta/splits.json").read_text()) == {"train": [0, 2, 3], "valid": [1], "subset": [3]}
-    assert json.loads((root / "meta/source_demos.json").read_text()) == {"episodes": ["demo_0", "demo_1", "demo_2", "demo_10"]}
+    assert json.loads((root / "meta/source_demos.json").read_text()) == {
+        "episodes": ["demo_0", "demo_1", "demo_2", "demo_10"]
+    }
     inits = np.load(root / "meta/init_states.npz")
     np.testing.assert_array_equal(inits["episode_3"], demos["demo_10"]["states"][0])
 

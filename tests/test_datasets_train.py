@@ -29,7 +29,8 @@ def converted(tmp_path, kind, *flags):
 
 
 @pytest.mark.parametrize(
-    "kind, flags", [("robomimic", ["--action-space", "delta"]), ("robomimic", ["--action-space", "abs"]), ("pusht", [])],
+    "kind, flags",
+    [("robomimic", ["--action-space", "delta"]), ("robomimic", ["--action-space", "abs"]), ("pusht", [])],
     ids=["robomimic-delta", "robomimic-abs", "pusht"],
 )
 def test_lerobot_train_runs_on_converted_dataset(tmp_path, kind, flags):

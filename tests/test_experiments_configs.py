@@ -28,8 +28,9 @@ def test_committed_configs_equal_the_generated_ones(tmp_path):
 @pytest.mark.parametrize("task, encoder, regime", ALL_CELLS, ids=["_".join(c) for c in ALL_CELLS])
 def test_config_loads_through_lerobot_train_parser(task, encoder, regime, tmp_path):
     """The same entry point lerobot-train uses for --config_path, with the overrides the grid passes."""
-    import lerobot_policy_dinov3  # noqa: F401  (registers diffusion_dinov3, robomimic, pusht_dp)
     from lerobot.configs.train import TrainPipelineConfig
+
+    import lerobot_policy_dinov3  # noqa: F401  (registers diffusion_dinov3, robomimic, pusht_dp)
 
     path = write_configs.config_path(task, encoder, regime)
     overrides = [f"--dataset.root={tmp_path}", f"--output_dir={tmp_path / 'out'}", "--steps=10"]

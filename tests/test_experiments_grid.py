@@ -108,7 +108,9 @@ def test_pusht_commands(tmp_path):
     assert train[1].endswith("configs/pusht_dinov3_vits16_finetune.json")
     assert "--policy.pretrained_encoder=facebook/dinov3-vits16-pretrain-lvd1689m" in train
     assert not any(a.startswith("--env.") for a in train)
-    ev = grid_cli.eval_command(plan, cell, cell.train_dir / "checkpoints" / "000005", "train", cell.eval_dir("train", 5))
+    ev = grid_cli.eval_command(
+        plan, cell, cell.train_dir / "checkpoints" / "000005", "train", cell.eval_dir("train", 5)
+    )
     assert "--env.type=pusht_dp" in ev and f"--env.init_states_path={root.resolve()}" in ev
     assert not any(a.startswith(("--env.task", "--env.action_space")) for a in ev)
 
@@ -404,7 +406,9 @@ def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("damaged", ["pretrained_model/model.safetensors", "training_state/optimizer_state.safetensors"])
+@pytest.mark.parametrize(
+    "damaged", ["pretrained_model/model.safetensors", "training_state/optimizer_state.safetensors"]
+)
 def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
     """A checkpoint whose files do not all load (a kill mid-save, a damaged copy) is deleted and the run
     resumes from the one before; with none left it starts over."""

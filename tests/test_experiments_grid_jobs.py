@@ -72,7 +72,9 @@ def test_status_reads_the_run_directory(tmp_path, capsys):
         C.Cell(runs, "lift", encoder, regime) for encoder in ("resnet18", "dinov3_vits16")
         for regime in ("scratch", "frozen", "finetune"))  # fmt: skip
     done.mark_done(steps=8)
-    failed.set_status(C.FAILED, f"lerobot-train exited with 1 (CUDA out of memory); see {failed.logs_dir / 'train.log'}")
+    failed.set_status(
+        C.FAILED, f"lerobot-train exited with 1 (CUDA out of memory); see {failed.logs_dir / 'train.log'}"
+    )
     running.set_status(C.RUNNING, "training to step 8")
     pending.set_status(C.PENDING, "submitted as job 77", job_id="77", launcher="slurm")
     C.write_json_atomic(runs / "jobs.json", {pending.name: {"job_id": "77", "launcher": "slurm"}})
@@ -85,9 +87,15 @@ def test_status_reads_the_run_directory(tmp_path, capsys):
     assert re.search(r"done\s+8 steps", lines[done.name])
     assert "failed" in lines[failed.name] and "CUDA out of memory" in lines[failed.name]
     assert str(failed.logs_dir / "train.log") in lines[failed.name]
-    assert re.search(r"running\s+slurm job 78 \(pid \d+ on .*training to step 8; no checkpoint yet", lines[running.name])
+    assert re.search(
+        r"running\s+slurm job 78 \(pid \d+ on .*training to step 8; no checkpoint yet", lines[running.name]
+    )
     # sacct is not installed here: the directory's answer, and the cluster's state said to be unknown.
-    assert "pending" in lines[pending.name] and "job 77" in lines[pending.name] and "SLURM state: UNKNOWN" in lines[pending.name]
+    assert (
+        "pending" in lines[pending.name]
+        and "job 77" in lines[pending.name]
+        and "SLURM state: UNKNOWN" in lines[pending.name]
+    )
     assert "interrupted" in lines[interrupted.name] and "run the grid command again" in lines[interrupted.name]
     assert "not run" in lines[not_run.name]
 
@@ -206,9 +214,8 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
 
 @pytest.mark.slow
 def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, pretrained_dirs):
-    from test_policy_train_cli import backbone_weights, pretrained_reference
-
     from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+    from test_policy_train_cli import backbone_weights, pretrained_reference
 
     runs, _, seen = cluster_runs
     assert seen["code"] == 0, seen["log"][-4000:]

@@ -92,7 +92,11 @@ def test_report_csv_files(runs):
     assert lift_test["No Pretrained"].startswith("0.80 [") and lift_test["No Pretrained (paper)"] == "1.00"
     assert lift_test["Finetuning"] == "failed" and lift_test["Frozen"] == "not run"
     cells = read_csv(runs / "r" / "cells.csv")
-    curve = [r for r in cells if (r["task"], r["encoder"], r["regime"], r["split"]) == ("lift", "resnet18", "scratch", "test")]
+    curve = [
+        r
+        for r in cells
+        if (r["task"], r["encoder"], r["regime"], r["split"]) == ("lift", "resnet18", "scratch", "test")
+    ]
     assert [(r["step"], r["successes"], r["selected"]) for r in curve] == [("100", "3", ""), ("200", "8", "yes")]
     low, high = wilson_interval(3, 10)
     assert (float(curve[0]["ci_low"]), float(curve[0]["ci_high"])) == pytest.approx((low, high), abs=1e-4)
@@ -147,7 +151,7 @@ def test_report_errors(tmp_path):
 @pytest.mark.skipif(not PAPER_TEX.is_file(), reason="paper source not available")
 def test_paper_numbers_match_the_latex_table():
     tex = PAPER_TEX.read_text()
-    body = tex[tex.index(r"\label{table:all_experiments}"):tex.index(r"\end{tabular}")]
+    body = tex[tex.index(r"\label{table:all_experiments}") : tex.index(r"\end{tabular}")]
     numbers = [float(x) for x in re.findall(r"(?:\\textbf\{)?(\d\.\d\d)\}?", body)]
     # Table I: per task ResNet18 Train/Test then ViT Train/Test, each row No Pretrained, Frozen, Finetuning
     expected = []

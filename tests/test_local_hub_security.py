@@ -374,7 +374,7 @@ def test_a_server_killed_mid_push_keeps_the_previous_revision(tmp_path):
         for kill in range(1, 5):
             files = [(f"f{n:03d}.txt", f"v{kill}".encode() * 2000) for n in range(200)]
             previous = _request(server, "GET", "/api/models/lab/model/tree/main")[1]
-            sender = __import__("threading").Thread(target=lambda: _try_commit(server, files))
+            sender = __import__("threading").Thread(target=_try_commit, args=(server, files))
             sender.start()
             time.sleep(rng.uniform(0.0, 0.4))
             proc.kill()
@@ -382,7 +382,9 @@ def test_a_server_killed_mid_push_keeps_the_previous_revision(tmp_path):
             sender.join()
             proc, url = _start_server(root, tokens_file)
             server.url = url
-            tree = {e["path"]: e["oid"] for e in json.loads(_request(server, "GET", "/api/models/lab/model/tree/main")[1])}
+            tree = {
+                e["path"]: e["oid"] for e in json.loads(_request(server, "GET", "/api/models/lab/model/tree/main")[1])
+            }
             contents = {_request(server, "GET", f"/lab/model/resolve/main/{p}")[1] for p in tree if p.startswith("f")}
             assert tree == {e["path"]: e["oid"] for e in json.loads(previous)} or contents == {files[0][1]}, kill
             assert len(contents) <= 1, f"kill {kill}: a mix of revisions is served"

@@ -100,7 +100,6 @@ def test_compiled_frozen_backbone_fills_the_feature_cache_with_the_live_features
     torch.testing.assert_close(_actions(policies[1]), _actions(policies[0]), rtol=1e-4, atol=1e-4)
 
 
-
 @pytest.mark.parametrize("precision", ["fp32", pytest.param("bf16", marks=needs_native_bf16)])
 def test_compiled_frozen_backbone_folds_its_weights_into_the_graph(pretrained_dirs, precision):
     """A compiled frozen backbone is traced with inductor's freezing: its weights are folded into the graph

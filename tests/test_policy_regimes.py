@@ -184,8 +184,9 @@ def test_frozen_cache_matches_the_live_encoder_and_computes_each_frame_once(enco
         batch[key][1, 0] = batch[key][0, 1]  # frame 5 appears twice: current frame of 0, previous of 1
         batch[key][2, 0] = batch[key][1, 1]
         batch[key][3, 0] = batch[key][3, 1]  # padded: a copy of the episode's first frame
-    batch["observation.images"] = torch.stack([batch[k] for k in ("observation.images.agentview",
-                                                                  "observation.images.robot0_eye_in_hand")], dim=-4)
+    batch["observation.images"] = torch.stack(
+        [batch[k] for k in ("observation.images.agentview", "observation.images.robot0_eye_in_hand")], dim=-4
+    )
     calls = []
     for encoder_module in model.camera_encoders():
         backbone = encoder_module.features.backbone_features

@@ -55,11 +55,12 @@ def backbone_weights(policy) -> dict[str, torch.Tensor]:
 def pretrained_reference(encoder: str, regime: str, pretrained_dirs) -> dict[str, torch.Tensor]:
     """The backbone weights a fresh policy of `regime` reads from the pretrained directory (the 'before'
     state; a frozen ResNet keeps BatchNorm, a finetuned one gets GroupNorm)."""
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
     from policy_helpers import make_config
 
-    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
-
-    config = make_config(vision_encoder=encoder, encoder_regime=regime, pretrained_encoder=str(pretrained_dirs[encoder]))
+    config = make_config(
+        vision_encoder=encoder, encoder_regime=regime, pretrained_encoder=str(pretrained_dirs[encoder])
+    )
     return backbone_weights(DiffusionDinov3Policy(config))
 
 

@@ -30,7 +30,13 @@ def test_lerobot_diffusion_model_internals():
     assert list(inspect.signature(md._make_noise_scheduler).parameters) == ["name", "kwargs"]
     # The attributes DiffusionDinov3Model.__init__ rebuilds are all LeRobot's constructor sets.
     init = inspect.getsource(md.DiffusionModel.__init__)
-    for attribute in ("self.config", "self.rgb_encoder", "self.unet", "self.noise_scheduler", "self.num_inference_steps"):
+    for attribute in (
+        "self.config",
+        "self.rgb_encoder",
+        "self.unet",
+        "self.noise_scheduler",
+        "self.num_inference_steps",
+    ):
         assert attribute in init, attribute
     assert init.count("self.") == init.count("self.config") + sum(
         init.count(a) for a in ("self.rgb_encoder", "self.unet", "self.noise_scheduler", "self.num_inference_steps")
@@ -79,7 +85,9 @@ def test_robosuite_internals():
 
     assert macros.IMAGE_CONVENTION in ("opengl", "opencv")
     assert callable(MjRenderContext._set_mujoco_context_and_buffers)
-    init = inspect.getsource(MjRenderContext.__init__) + inspect.getsource(MjRenderContext._set_mujoco_context_and_buffers)
+    init = inspect.getsource(MjRenderContext.__init__) + inspect.getsource(
+        MjRenderContext._set_mujoco_context_and_buffers
+    )
     assert "self.con = mujoco.MjrContext" in init
     assert "_render_context_offscreen" in inspect.getsource(MjSim)
     assert "self._model = model_ptr" in inspect.getsource(MjModel.__init__)

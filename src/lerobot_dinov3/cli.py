@@ -13,11 +13,26 @@ import sys
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "convert": ("lerobot_dinov3.datasets.convert_cli", "convert robomimic hdf5 / Push-T zarr demos to a LeRobotDataset"),
-    "generate": ("lerobot_dinov3.experts.generate_cli", "generate scripted-expert demos as robomimic hdf5 / Push-T zarr"),
-    "grid": ("lerobot_dinov3.experiments.grid_cli", "train and evaluate the study's task x encoder x regime grid (resumable)"),
-    "report": ("lerobot_dinov3.experiments.report_cli", "Table I-style Markdown/CSV report and plots of a grid's results"),
-    "push": ("lerobot_dinov3.experiments.push_cli", "push a trained policy with its model card to a (Hub-compatible) registry"),
+    "convert": (
+        "lerobot_dinov3.datasets.convert_cli",
+        "convert robomimic hdf5 / Push-T zarr demos to a LeRobotDataset",
+    ),
+    "generate": (
+        "lerobot_dinov3.experts.generate_cli",
+        "generate scripted-expert demos as robomimic hdf5 / Push-T zarr",
+    ),
+    "grid": (
+        "lerobot_dinov3.experiments.grid_cli",
+        "train and evaluate the study's task x encoder x regime grid (resumable)",
+    ),
+    "report": (
+        "lerobot_dinov3.experiments.report_cli",
+        "Table I-style Markdown/CSV report and plots of a grid's results",
+    ),
+    "push": (
+        "lerobot_dinov3.experiments.push_cli",
+        "push a trained policy with its model card to a (Hub-compatible) registry",
+    ),
 }
 
 

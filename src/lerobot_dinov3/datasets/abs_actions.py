@@ -131,7 +131,7 @@ class AbsoluteActionConverter:
     def convert(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
         robot, arm = _arm(self.env)
         out = np.empty((len(actions), 10), dtype=np.float64)
-        for t, (state, action) in enumerate(zip(states, actions)):
+        for t, (state, action) in enumerate(zip(states, actions, strict=True)):
             set_sim_state(self.env, state)
             # Origin (base pose) and eef reference must be read from *this* state, not the previous one.
             robot.composite_controller.update_state()

@@ -9,10 +9,19 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--root", required=True, help="output dataset directory (must not exist unless --overwrite)")
     parser.add_argument("--repo-id", required=True, help="dataset id stored in the metadata, e.g. local/lift_ph")
     storage = parser.add_mutually_exclusive_group()
-    storage.add_argument("--video", dest="use_videos", action="store_true", default=True,
-                         help="store cameras as AV1 mp4 (default; lossy, small)")
-    storage.add_argument("--images", dest="use_videos", action="store_false",
-                         help="embed cameras losslessly as PNG in the parquet files (larger, exact)")
+    storage.add_argument(
+        "--video",
+        dest="use_videos",
+        action="store_true",
+        default=True,
+        help="store cameras as AV1 mp4 (default; lossy, small)",
+    )
+    storage.add_argument(
+        "--images",
+        dest="use_videos",
+        action="store_false",
+        help="embed cameras losslessly as PNG in the parquet files (larger, exact)",
+    )
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --root once the new one is done")
     parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
 
@@ -20,18 +29,22 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="source_format", required=True, metavar="FORMAT")
     robomimic = sub.add_parser(
-        "robomimic", help="robomimic hdf5 (data/demo_*, e.g. lift/ph/image.hdf5)",
+        "robomimic",
+        help="robomimic hdf5 (data/demo_*, e.g. lift/ph/image.hdf5)",
         description="Convert a robomimic hdf5 file (20 fps, two 84x84 cameras, 9-d state).",
     )
     robomimic.add_argument("input", help="robomimic .hdf5 file")
     robomimic.add_argument(
-        "--action-space", choices=["delta", "abs"], default="delta",
+        "--action-space",
+        choices=["delta", "abs"],
+        default="delta",
         help="delta: the file's 7-d OSC deltas; abs: Diffusion Policy's 10-d [pos, rotation_6d, gripper] goals, "
         "computed by replaying every state through robosuite's OSC controller",
     )
     _add_common(robomimic)
     pusht = sub.add_parser(
-        "pusht", help="Diffusion Policy Push-T zarr replay buffer (pusht_cchi_v7_replay.zarr)",
+        "pusht",
+        help="Diffusion Policy Push-T zarr replay buffer (pusht_cchi_v7_replay.zarr)",
         description="Convert Diffusion Policy's Push-T zarr (10 fps, one 96x96 camera, 2-d state).",
     )
     pusht.add_argument("input", help="Push-T .zarr directory (or .zarr.zip)")
@@ -53,8 +66,13 @@ def run(args: argparse.Namespace) -> int:
         meta = {"action_space": "abs"}
     with source:
         summary = write_dataset(
-            source, args.root, args.repo_id, use_videos=args.use_videos, overwrite=args.overwrite,
-            progress=args.progress, conversion_meta=meta,
+            source,
+            args.root,
+            args.repo_id,
+            use_videos=args.use_videos,
+            overwrite=args.overwrite,
+            progress=args.progress,
+            conversion_meta=meta,
         )
     print(summary.line())
     return 0

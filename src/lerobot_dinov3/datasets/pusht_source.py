@@ -80,7 +80,7 @@ class PushtSource(Source):
             raise self._err("meta/episode_ends", f"episode {i} ends at {ends[i]}, not after its start {starts[i]}")
         if ends[-1] != n:
             raise self._err("meta/episode_ends", f"last end is {ends[-1]} but data/img has {n} frames")
-        self._bounds = list(zip(starts.tolist(), ends.tolist()))
+        self._bounds = list(zip(starts.tolist(), ends.tolist(), strict=True))
 
     @property
     def info(self) -> SourceInfo:

@@ -114,7 +114,7 @@ class RobomimicSource(Source):
                 ds = demo[key]
                 ok_kind = ds.dtype == np.uint8 if kind == "u1" else np.issubdtype(ds.dtype, np.floating)
                 ok_shape = ds.ndim == len(shape) + 1 and all(
-                    want is None or want == got for want, got in zip(shape, ds.shape[1:])
+                    want is None or want == got for want, got in zip(shape, ds.shape[1:], strict=True)
                 )
                 if not (ok_kind and ok_shape):
                     raise self._err(where, f"expected {_describe(shape, kind)}, got {ds.shape} {ds.dtype}")
@@ -128,7 +128,9 @@ class RobomimicSource(Source):
                 raise self._err(f"data/{name}", "has 0 frames")
             num_samples = demo.attrs.get("num_samples")
             if num_samples is not None and int(num_samples) != length:
-                raise self._err(f"data/{name}.attrs['num_samples']", f"is {int(num_samples)} but arrays have {length} frames")
+                raise self._err(
+                    f"data/{name}.attrs['num_samples']", f"is {int(num_samples)} but arrays have {length} frames"
+                )
             width = demo["states"].shape[1]
             if state_width is None:
                 state_width = width
@@ -205,13 +207,14 @@ class RobomimicSource(Source):
 
     def episodes(self) -> Iterator[Episode]:
         for index, name in enumerate(self.demo_names):
-            lowdim = {key: self._read(name, key) for key in (*(f"obs/{k}" for k in F.ROBOMIMIC_STATE_KEYS), "actions", "states")}
+            lowdim = {
+                key: self._read(name, key)
+                for key in (*(f"obs/{k}" for k in F.ROBOMIMIC_STATE_KEYS), "actions", "states")
+            }
             for key, array in lowdim.items():
                 check_finite(array, f"{self.path}: data/{name}/{key}")
             state = np.concatenate([lowdim[f"obs/{k}"] for k in F.ROBOMIMIC_STATE_KEYS], axis=1)
-            frames = {
-                feature: self._read(name, _image_key(camera)) for camera, feature in F.ROBOMIMIC_CAMERAS.items()
-            }
+            frames = {feature: self._read(name, _image_key(camera)) for camera, feature in F.ROBOMIMIC_CAMERAS.items()}
             frames[F.STATE_KEY] = state.astype(np.float32)
             frames[F.ACTION_KEY] = self._actions(name, lowdim["states"], lowdim["actions"]).astype(np.float32)
             model_file = self._file["data"][name].attrs.get("model_file")

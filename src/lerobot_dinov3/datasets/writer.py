@@ -120,5 +120,3 @@ def write_dataset(
         )
     summary.wall_seconds = time.perf_counter() - started
     return summary
-
-

@@ -23,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from lerobot_dinov3.envs.controller_state import align_controllers
 from lerobot_dinov3.envs.features import (
     ROBOMIMIC_ACTION_DIMS,
     ROBOMIMIC_CAMERAS,
@@ -34,7 +35,6 @@ from lerobot_dinov3.envs.features import (
     ROBOMIMIC_TASK_DESCRIPTIONS,
     ROBOMIMIC_TASKS,
 )
-from lerobot_dinov3.envs.controller_state import align_controllers
 from lerobot_dinov3.envs.init_states import load_init_states, requested_init_state
 from lerobot_dinov3.envs.robosuite_render import apply_render_setting, choose_egl_device, ensure_render_setting
 from lerobot_dinov3.envs.rotations import (
@@ -299,8 +299,7 @@ class RobomimicEnv(gym.Env):
 
         data = self.sim_env.sim.data._data
         self._warning_counts = {
-            name: int(data.warning[int(getattr(mujoco.mjtWarning, name))].number)
-            for name in _INSTABILITY_WARNINGS
+            name: int(data.warning[int(getattr(mujoco.mjtWarning, name))].number) for name in _INSTABILITY_WARNINGS
         }
         self._last_time = float(data.time)
 

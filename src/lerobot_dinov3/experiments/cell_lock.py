@@ -35,7 +35,9 @@ class CellBusy(RuntimeError):
 def describe_holder(holder: dict) -> str:
     job = f" job {holder['job_id']}" if holder.get("job_id") else ""
     since = time.strftime("%Y-%m-%d %H:%M", time.localtime(holder["since"])) if "since" in holder else "?"
-    return f"{holder.get('launcher', '?')}{job} (pid {holder.get('pid', '?')} on {holder.get('host', '?')}, since {since})"
+    return (
+        f"{holder.get('launcher', '?')}{job} (pid {holder.get('pid', '?')} on {holder.get('host', '?')}, since {since})"
+    )
 
 
 class CellLock:

@@ -113,9 +113,10 @@ class Cell:
                 continue
             model = path / "pretrained_model"
             state = path / "training_state"
-            if all((model / f).is_file() for f in ("config.json", "model.safetensors", "train_config.json")) and (
-                state / "training_step.json"
-            ).is_file():
+            if (
+                all((model / f).is_file() for f in ("config.json", "model.safetensors", "train_config.json"))
+                and (state / "training_step.json").is_file()
+            ):
                 found[int(path.name)] = path
         return dict(sorted(found.items()))
 

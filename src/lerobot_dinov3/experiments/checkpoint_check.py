@@ -33,7 +33,9 @@ def verify_pretrained_model(model_dir: Path) -> None:
                     raise UserError(f"{weights}: tensor {key!r} holds NaN or inf values; expected finite weights")
                 tensors[key] = tuple(tensor.shape)
     except (SafetensorError, OSError) as err:
-        raise UserError(f"{weights}: not a readable safetensors file ({err}); the checkpoint is torn or corrupt") from None
+        raise UserError(
+            f"{weights}: not a readable safetensors file ({err}); the checkpoint is torn or corrupt"
+        ) from None
     _check_against_policy(config, tensors, weights)
     for name in PROCESSOR_FILES:
         _check_processor(model_dir / name)
@@ -62,13 +64,17 @@ def _check_against_policy(config, tensors: dict[str, tuple], weights: Path) -> N
     expected = {k: tuple(v.shape) for k, v in policy.state_dict().items()}
     missing = sorted(expected.keys() - tensors.keys())
     if missing:
-        raise UserError(f"{weights}: missing tensor {missing[0]!r} ({len(missing)} missing) that config.json's policy expects")
+        raise UserError(
+            f"{weights}: missing tensor {missing[0]!r} ({len(missing)} missing) that config.json's policy expects"
+        )
     unexpected = sorted(tensors.keys() - expected.keys())
     if unexpected:
         raise UserError(f"{weights}: unexpected tensor {unexpected[0]!r}, not part of config.json's policy")
     for key, shape in tensors.items():
         if shape != expected[key]:
-            raise UserError(f"{weights}: tensor {key!r} has shape {list(shape)}; config.json's policy expects {list(expected[key])}")
+            raise UserError(
+                f"{weights}: tensor {key!r} has shape {list(shape)}; config.json's policy expects {list(expected[key])}"
+            )
 
 
 def _check_processor(path: Path) -> None:
@@ -85,7 +91,9 @@ def _check_processor(path: Path) -> None:
             try:
                 load_file(str(path.parent / state_file))
             except (SafetensorError, OSError) as err:
-                raise UserError(f"{path.parent / state_file}: processor state named by {path.name} does not load ({err})") from None
+                raise UserError(
+                    f"{path.parent / state_file}: processor state named by {path.name} does not load ({err})"
+                ) from None
 
 
 def checkpoint_problem(checkpoint: Path) -> str | None:

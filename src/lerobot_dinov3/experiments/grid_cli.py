@@ -50,14 +50,25 @@ def add_arguments(parser) -> None:
     parser.add_argument("--encoders", default="dinov3_vits16,resnet18", help="comma list (default %(default)s)")
     parser.add_argument("--regimes", default=",".join(study.REGIMES), help="comma list (default %(default)s)")
     parser.add_argument("--out", type=Path, metavar="RUNS_DIR", help="where the cells are written (required)")
-    parser.add_argument("--dataset", action="append", default=[], metavar="TASK=ROOT",
-                        help="converted dataset of a task (repeatable), e.g. lift=data/lift_ph_abs")
-    parser.add_argument("--datasets-dir", type=Path, metavar="DIR",
-                        help="directory holding one converted dataset per task, named after it (DIR/lift, ...)")
+    parser.add_argument(
+        "--dataset",
+        action="append",
+        default=[],
+        metavar="TASK=ROOT",
+        help="converted dataset of a task (repeatable), e.g. lift=data/lift_ph_abs",
+    )
+    parser.add_argument(
+        "--datasets-dir",
+        type=Path,
+        metavar="DIR",
+        help="directory holding one converted dataset per task, named after it (DIR/lift, ...)",
+    )
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--steps", type=int, help="training steps per cell (default: --epochs 100)")
     budget.add_argument("--epochs", type=float, help=f"train this many epochs of each dataset (default {study.EPOCHS})")
-    parser.add_argument("--batch-size", type=int, default=study.BATCH_SIZE, help="default %(default)s (16 x 2 accumulation)")
+    parser.add_argument(
+        "--batch-size", type=int, default=study.BATCH_SIZE, help="default %(default)s (16 x 2 accumulation)"
+    )
     parser.add_argument("--save-every", type=int, help="checkpoint interval in steps (default: a fifth of the steps)")
     parser.add_argument("--eval-every", type=int, help="evaluate every N steps, a multiple of --save-every "
                         "(default: every checkpoint); the final checkpoint is always evaluated")  # fmt: skip
@@ -71,10 +82,20 @@ def add_arguments(parser) -> None:
     parser.add_argument("--pretrained", action="append", default=[], metavar="ENCODER=SOURCE",
                         help="pretrained weights for frozen/finetune cells: a Hub id or local directory "
                         "(default: torchvision ImageNet-1k for resnet18, the gated facebook/dinov3 repo)")  # fmt: skip
-    parser.add_argument("--train-arg", action="append", default=[], metavar="FLAG",
-                        help="extra lerobot-train flag, written with '=': --train-arg=--num_workers=8 (repeatable)")
-    parser.add_argument("--eval-arg", action="append", default=[], metavar="FLAG",
-                        help="extra lerobot-eval flag: --eval-arg=--policy.num_inference_steps=10 (repeatable)")
+    parser.add_argument(
+        "--train-arg",
+        action="append",
+        default=[],
+        metavar="FLAG",
+        help="extra lerobot-train flag, written with '=': --train-arg=--num_workers=8 (repeatable)",
+    )
+    parser.add_argument(
+        "--eval-arg",
+        action="append",
+        default=[],
+        metavar="FLAG",
+        help="extra lerobot-eval flag: --eval-arg=--policy.num_inference_steps=10 (repeatable)",
+    )
     parser.add_argument("--prune-training-state", action="store_true",
                         help="when a cell is done, delete the optimizer/scheduler/RNG state of all but its final "
                         "checkpoint (about 2/3 of each checkpoint; only the latest is ever resumed from)")  # fmt: skip
@@ -305,7 +326,11 @@ def train_command(plan: Plan, cell: C.Cell, resume_from: Path | None) -> list[st
 def eval_command(plan: Plan, cell: C.Cell, checkpoint: Path, split: str, out: Path) -> list[str]:
     ds = plan.datasets[cell.task]
     spec = study.TASKS[cell.task]
-    cmd = [plan.scripts["lerobot-eval"], f"--policy.path={checkpoint / 'pretrained_model'}", f"--env.type={spec.env_type}"]
+    cmd = [
+        plan.scripts["lerobot-eval"],
+        f"--policy.path={checkpoint / 'pretrained_model'}",
+        f"--env.type={spec.env_type}",
+    ]
     if spec.env_task is not None:
         cmd.append(f"--env.task={spec.env_task}")
     if ds.action_space is not None:
@@ -447,7 +472,10 @@ def eval_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> tuple
             progress.note(f"{cell.name} eval {split} @{step}")
             code = run_logged(eval_command(plan, cell, checkpoints[step], split, out), log, env)
             if code != 0 or not (out / "eval_info.json").is_file():
-                return C.FAILED, f"lerobot-eval ({split}, step {step}) exited with {code} ({_first_error_line(log)}); see {log}"
+                return (
+                    C.FAILED,
+                    f"lerobot-eval ({split}, step {step}) exited with {code} ({_first_error_line(log)}); see {log}",
+                )
     return "", ""
 
 
@@ -497,8 +525,9 @@ def run_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> str:
     return C.DONE
 
 
-def run_locked_cell(plan: Plan, cell: C.Cell, launcher: str = "local", job_id: str | None = None,
-                    progress: _Progress | None = None) -> str:
+def run_locked_cell(
+    plan: Plan, cell: C.Cell, launcher: str = "local", job_id: str | None = None, progress: _Progress | None = None
+) -> str:
     """`run_cell` as the cell's only runner; 'busy' (and nothing touched) if another process runs it."""
     from lerobot_dinov3.experiments.grid_jobs import CellBusy, cell_lock
 

@@ -39,8 +39,7 @@ def add_arguments(parser) -> None:
                        help="local: cells one after another in this process (default); slurm: one SLURM job per "
                        "cell through submitit; submitit-local: one concurrent local job per cell")  # fmt: skip
     group.add_argument("--partition", help="SLURM partition (sbatch --partition)")
-    group.add_argument("--gpus-per-cell", type=int,
-                       help="GPUs per job (default: --processes, or 0 with --device cpu)")
+    group.add_argument("--gpus-per-cell", type=int, help="GPUs per job (default: --processes, or 0 with --device cpu)")
     group.add_argument("--cpus-per-cell", type=int, default=8, help="CPUs per job (default %(default)s)")
     group.add_argument("--mem-gb", type=int, default=64, help="memory per job in GB (default %(default)s)")
     group.add_argument("--time-min", type=int, default=24 * 60,
@@ -55,8 +54,13 @@ def add_arguments(parser) -> None:
     group.add_argument("--sbatch", action="append", default=[], metavar="KEY=VALUE",
                        help="extra sbatch option without the dashes, e.g. --sbatch account=robots "
                        "--sbatch qos=high (repeatable)")  # fmt: skip
-    group.add_argument("--job-setup", action="append", default=[], metavar="CMD",
-                       help="shell line run in the job before the cell, e.g. 'module load cuda' (repeatable)")
+    group.add_argument(
+        "--job-setup",
+        action="append",
+        default=[],
+        metavar="CMD",
+        help="shell line run in the job before the cell, e.g. 'module load cuda' (repeatable)",
+    )
     group.add_argument("--wait", action="store_true", help="slurm: wait for every job and print the summary")
 
 
@@ -105,8 +109,11 @@ def make_executor(plan, args):
     import submitit
 
     cluster = "slurm" if args.launcher == "slurm" else "local"
-    executor = submitit.AutoExecutor(folder=job_folder(plan.runs_dir, args.launcher), cluster=cluster,
-                                     **{f"{cluster}_max_num_timeout": args.max_requeues})
+    executor = submitit.AutoExecutor(
+        folder=job_folder(plan.runs_dir, args.launcher),
+        cluster=cluster,
+        **{f"{cluster}_max_num_timeout": args.max_requeues},
+    )
     executor.update_parameters(**executor_parameters(args))
     return executor
 
@@ -228,7 +235,7 @@ def sbatch_script(plan, args) -> str:
     executor = OfflineSlurmExecutor(folder=job_folder(plan.runs_dir, "slurm"), max_num_timeout=args.max_requeues)
     params = executor_parameters(args)
     generic = {k: v for k, v in params.items() if not k.startswith(("slurm_", "local_"))}
-    specific = {k[len("slurm_"):]: v for k, v in params.items() if k.startswith("slurm_")}
+    specific = {k[len("slurm_") :]: v for k, v in params.items() if k.startswith("slurm_")}
     converted = executor._convert_parameters({**generic, "name": job_name(plan.cells[0])})
     executor._internal_update_parameters(**{**converted, **specific})
     return executor._make_submission_file_text(executor._submitit_command_str, "<uid>")

@@ -64,7 +64,9 @@ class Rejected(Exception):
 def safe_repo_id(repo: str) -> str:
     parts = repo.split("/")
     if len(parts) != 2 or not all(_NAME.fullmatch(p) and ".." not in p for p in parts):
-        raise Rejected(HTTPStatus.BAD_REQUEST, f"invalid repo id {repo!r}; expected owner/name of letters, digits, . _ -")
+        raise Rejected(
+            HTTPStatus.BAD_REQUEST, f"invalid repo id {repo!r}; expected owner/name of letters, digits, . _ -"
+        )
     return repo
 
 
@@ -121,7 +123,7 @@ class LocalHub:
         """The namespaces a request's bearer token may write, or None for no or an unknown token."""
         if not authorization or not authorization.startswith("Bearer "):
             return None
-        given = authorization[len("Bearer "):].strip().encode()
+        given = authorization[len("Bearer ") :].strip().encode()
         for token, spaces in self.tokens.items():
             if hmac.compare_digest(given, token.encode()):
                 return spaces
@@ -377,7 +379,9 @@ class _Handler(BaseHTTPRequestHandler):
             allowed = self.hub.uploads.get(ticket) == oid
         if not allowed:
             self.close_connection = True
-            raise Rejected(HTTPStatus.UNAUTHORIZED, "LFS upload without a valid ticket from the batch API", "Unauthorized")
+            raise Rejected(
+                HTTPStatus.UNAUTHORIZED, "LFS upload without a valid ticket from the batch API", "Unauthorized"
+            )
         data = self._body()
         if hashlib.sha256(data).hexdigest() != oid:
             return self._send(HTTPStatus.BAD_REQUEST, {"error": "sha256 mismatch"})
@@ -402,7 +406,9 @@ class _Handler(BaseHTTPRequestHandler):
             if key == "header":
                 summary = value.get("summary", summary)
             elif key == "file":
-                operations.append({"kind": "file", "path": value["path"], "content": base64.b64decode(value["content"])})
+                operations.append(
+                    {"kind": "file", "path": value["path"], "content": base64.b64decode(value["content"])}
+                )
             elif key == "lfsFile":
                 if not self.hub.lfs_object(value["oid"]).exists():
                     return self._send(HTTPStatus.BAD_REQUEST, {"error": f"LFS object for {value['path']} missing"})

@@ -233,7 +233,7 @@ def markdown_report(runs_dir: Path, out: Path, results: dict, select: str, plots
                 parts.append(f"![{'/'.join(key)}]({_rel(path, out)})")
         parts.append("")
     video_lines = []
-    for key, res in sorted(results.items()):
+    for _, res in sorted(results.items()):
         for split in ("test", "train"):
             chosen = res.selected(split, select)
             if chosen is None:

@@ -29,14 +29,16 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="target_format", required=True, metavar="FORMAT")
     robomimic = sub.add_parser(
-        "robomimic", help="robosuite Lift / Can / Square demos as a robomimic ph hdf5",
+        "robomimic",
+        help="robosuite Lift / Can / Square demos as a robomimic ph hdf5",
         description="Scripted robosuite demos (delta OSC_POSE, two 84x84 cameras) as a robomimic hdf5 file.",
     )
     robomimic.add_argument("--task", required=True, choices=list(ROBOMIMIC_TASKS))
     robomimic.add_argument("--out", required=True, help="output .hdf5 file")
     _add_common(robomimic)
     pusht = sub.add_parser(
-        "pusht", help="Push-T demos as Diffusion Policy's zarr replay buffer",
+        "pusht",
+        help="Push-T demos as Diffusion Policy's zarr replay buffer",
         description="Scripted Push-T demos (absolute 2-d targets, 96x96 images) as a DP replay-buffer zarr.",
     )
     pusht.add_argument("--out", required=True, help="output .zarr directory")
@@ -77,7 +79,9 @@ def run(args: argparse.Namespace) -> int:
         writer = make_writer(temp)
         try:
             bar = tqdm(total=args.num_demos, desc=f"generate {label}", unit="demo", disable=not args.progress)
-            for attempt, env_seed, rollout in attempts(kind, task, args.num_demos, args.seed, args.workers, max_attempts):
+            for attempt, env_seed, rollout in attempts(
+                kind, task, args.num_demos, args.seed, args.workers, max_attempts
+            ):
                 attempted += 1
                 if rollout.success:
                     writer.add(rollout, env_seed, attempt)

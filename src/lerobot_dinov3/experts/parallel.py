@@ -63,8 +63,9 @@ def _main_module_hidden():
             sys.modules["__main__"] = main
 
 
-def attempts(kind: str, task: str | None, num_demos: int, seed: int, workers: int, max_attempts: int,
-             render: bool = True) -> Iterator[tuple[int, int, object]]:
+def attempts(
+    kind: str, task: str | None, num_demos: int, seed: int, workers: int, max_attempts: int, render: bool = True
+) -> Iterator[tuple[int, int, object]]:
     """Yield (attempt, env_seed, rollout) in attempt order until `num_demos` successes or `max_attempts`."""
     if workers <= 1:
         worker = make_worker(kind, task, seed, render)

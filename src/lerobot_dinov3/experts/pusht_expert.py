@@ -47,7 +47,7 @@ def _rot(theta):
 def _contact_candidates() -> tuple[np.ndarray, np.ndarray]:
     """Points along the outline (body frame) with their inward unit normals, corners left out."""
     points, normals = [], []
-    for a, b in zip(T_OUTLINE, np.roll(T_OUTLINE, -1, axis=0)):
+    for a, b in zip(T_OUTLINE, np.roll(T_OUTLINE, -1, axis=0), strict=True):
         edge = b - a
         length = np.linalg.norm(edge)
         tangent = edge / length
@@ -74,8 +74,6 @@ CONTACTS, NORMALS = _contact_candidates()
 
 def _corners(pose: np.ndarray) -> np.ndarray:
     return T_OUTLINE @ _rot(pose[2]).T + pose[:2]
-
-
 
 
 def pose_error(pose: np.ndarray) -> float:
@@ -173,8 +171,10 @@ class PushTExpert:
         waypoints = [cog + radius * np.array([np.cos(a0), np.sin(a0)])]
         sweep = _wrap(a1 - a0)
         n_arc = max(1, int(np.ceil(abs(sweep) * radius / self.transit_speed)))
-        waypoints += [cog + DETOUR_RADIUS * np.array([np.cos(a0 + sweep * k / n_arc), np.sin(a0 + sweep * k / n_arc)])
-                      for k in range(1, n_arc + 1)]
+        waypoints += [
+            cog + DETOUR_RADIUS * np.array([np.cos(a0 + sweep * k / n_arc), np.sin(a0 + sweep * k / n_arc)])
+            for k in range(1, n_arc + 1)
+        ]
         path = _path(agent, waypoints[0], self.transit_speed)
         for w in waypoints[1:]:
             path.append(w)
@@ -207,8 +207,9 @@ class PushTExpert:
             # the success test is coverage. Retry every contact with slow pushes, also slanted +/-30 deg off
             # the normal (within the friction cone, so the disc does not slide, but with another mix of
             # turn and shift), and score them by coverage directly.
-            plan = self._search(env, range(len(CONTACTS)), max(0.5, push_speed / 3), slants=(0.0, -0.5, 0.5),
-                                by_coverage=True)
+            plan = self._search(
+                env, range(len(CONTACTS)), max(0.5, push_speed / 3), slants=(0.0, -0.5, 0.5), by_coverage=True
+            )
         if plan is None:
             # Nothing helps from here (rare): back off from the block and look again from there.
             agent = np.array(env.agent.position)
@@ -217,8 +218,9 @@ class PushTExpert:
             return _path(agent, np.clip(away, 20, 492), self.transit_speed)
         return plan
 
-    def _search(self, env: PushTEnv, candidates, push_speed: float, slants=(0.0,), by_coverage: bool = False
-                ) -> list[np.ndarray] | None:
+    def _search(
+        self, env: PushTEnv, candidates, push_speed: float, slants=(0.0,), by_coverage: bool = False
+    ) -> list[np.ndarray] | None:
         """Best simulated (contact, direction, push length), or None if none improves on the current pose."""
         pose = block_pose(env)
         agent = np.array(env.agent.position)

@@ -76,8 +76,9 @@ class RobomimicWriter:
         array = np.ascontiguousarray(array)
         if image:
             chunks = (min(len(array), 16), *array.shape[1:])
-            group.create_dataset(key, data=array, chunks=chunks, compression="gzip", compression_opts=4,
-                                 track_times=False)
+            group.create_dataset(
+                key, data=array, chunks=chunks, compression="gzip", compression_opts=4, track_times=False
+            )
         else:
             group.create_dataset(key, data=array, track_times=False)
 
@@ -113,8 +114,9 @@ class RobomimicWriter:
             "valid": [f"demo_{i}" for i in sorted(valid)],
         }
         for key, members in names.items():
-            self.file.create_dataset(f"mask/{key}", data=np.array([n.encode() for n in members], dtype="S16"),
-                                     track_times=False)
+            self.file.create_dataset(
+                f"mask/{key}", data=np.array([n.encode() for n in members], dtype="S16"), track_times=False
+            )
         self.file.close()
 
     def close(self) -> None:

@@ -53,8 +53,9 @@ class Rollout:
     env_args: dict | None = None
 
 
-def run_expert(env, task: str, env_seed: int, rng: np.random.Generator, noise: float = DEFAULT_NOISE,
-               max_steps: int = MAX_STEPS) -> Rollout:
+def run_expert(
+    env, task: str, env_seed: int, rng: np.random.Generator, noise: float = DEFAULT_NOISE, max_steps: int = MAX_STEPS
+) -> Rollout:
     """One episode from `np.random.seed(env_seed); env.reset()` (the evaluation env's seeding)."""
     np.random.seed(env_seed)
     obs = env.reset()
@@ -67,7 +68,9 @@ def run_expert(env, task: str, env_seed: int, rng: np.random.Generator, noise: f
         try:
             obs, _, _, _ = env.step(action)
         except Exception as exc:  # noqa: BLE001 - an unstable sim just makes this attempt a failure
-            return Rollout(False, np.array(states), np.array(actions), np.array(rewards), f"{type(exc).__name__}: {exc}")
+            return Rollout(
+                False, np.array(states), np.array(actions), np.array(rewards), f"{type(exc).__name__}: {exc}"
+            )
         actions.append(action)
         success = bool(env._check_success())
         rewards.append(float(success))
@@ -101,8 +104,9 @@ def render_states(camera_env, states: np.ndarray, render_setting: str = "fast") 
 class RobosuiteWorker:
     """The two sims of one worker process: camera-less for acting, camera env for rendering."""
 
-    def __init__(self, task: str, render_setting: str = "fast", noise: float = DEFAULT_NOISE, render: bool = True,
-                 seed: int = 0):
+    def __init__(
+        self, task: str, render_setting: str = "fast", noise: float = DEFAULT_NOISE, render: bool = True, seed: int = 0
+    ):
         self.task = task
         self.seed = seed
         self.noise = noise
@@ -128,7 +132,9 @@ class RobosuiteWorker:
         from lerobot_dinov3.experts.robomimic_writer import env_args_for
 
         controller = self.env.robots[0].composite_controller_config
-        return env_args_for(ROBOMIMIC_TASKS[self.task], controller, ROBOMIMIC_IMAGE_SIZE, self.render_setting, self.seed)
+        return env_args_for(
+            ROBOMIMIC_TASKS[self.task], controller, ROBOMIMIC_IMAGE_SIZE, self.render_setting, self.seed
+        )
 
     def close(self):
         self.env.close()

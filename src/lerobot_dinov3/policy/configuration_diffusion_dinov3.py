@@ -205,9 +205,7 @@ class DiffusionDinov3Config(DiffusionConfig):
                 "finetune_last_n_blocks applies to the DINOv3 ViT encoders only; "
                 f"vision_encoder={self.vision_encoder!r} has no transformer blocks. Leave it at 0."
             )
-        if self.encoder_input_size is not None and (
-            self.encoder_input_size <= 0 or self.encoder_input_size % 16 != 0
-        ):
+        if self.encoder_input_size is not None and (self.encoder_input_size <= 0 or self.encoder_input_size % 16 != 0):
             raise _invalid(
                 f"encoder_input_size must be a positive multiple of the 16 px patch size (e.g. 224), "
                 f"got {self.encoder_input_size}; use null to feed the crop at its native size."

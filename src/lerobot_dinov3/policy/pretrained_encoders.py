@@ -34,9 +34,7 @@ def _unreachable(what: str, source: str, err: BaseException, hub: bool) -> Pretr
             "Hub with your account and log in (`hf auth login`) or export HF_TOKEN; "
             "check that the Hub is reachable and HF_HUB_OFFLINE is not set."
         )
-    hints.append(
-        "Or download the weights once and pass the local directory: --policy.pretrained_encoder=/path/to/dir."
-    )
+    hints.append("Or download the weights once and pass the local directory: --policy.pretrained_encoder=/path/to/dir.")
     hints.append("To train without pretrained weights use --policy.encoder_regime=scratch.")
     return PretrainedEncoderError(
         f"Could not load the pretrained {what} from {source!r} ({_first_line(err)}). " + " ".join(hints)
