@@ -529,7 +529,8 @@ def run_locked_cell(
     plan: Plan, cell: C.Cell, launcher: str = "local", job_id: str | None = None, progress: _Progress | None = None
 ) -> str:
     """`run_cell` as the cell's only runner; 'busy' (and nothing touched) if another process runs it."""
-    from lerobot_dinov3.experiments.grid_jobs import CellBusy, cell_lock
+    from lerobot_dinov3.experiments.cell_lock import CellBusy
+    from lerobot_dinov3.experiments.grid_jobs import cell_lock
 
     progress = progress or _Progress(1, enabled=False)
     try:
@@ -600,7 +601,7 @@ def run(args) -> int:
                 return 0
             if progress.bar is not None:
                 progress.bar.reset(total=len(jobs))  # the bar counts this call's jobs
-            grid_jobs.wait(jobs, progress)
+            grid_jobs.wait(jobs, progress, cancel_on_interrupt=args.launcher == "submitit-local")
             for cell in plan.cells:
                 outcome = cell.status().get("status", C.NOT_RUN) if cell.name in jobs else "skipped"
                 outcomes.setdefault(outcome, []).append(cell.name)

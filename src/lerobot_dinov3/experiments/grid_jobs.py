@@ -26,7 +26,7 @@ from pathlib import Path
 
 from lerobot_dinov3.cli import UserError
 from lerobot_dinov3.experiments import cells as C
-from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock, describe_holder, holder
+from lerobot_dinov3.experiments.cell_lock import CellLock, describe_holder, holder
 
 LAUNCHERS = ("local", "slurm", "submitit-local")
 JOBS_FILE = "jobs.json"
@@ -196,17 +196,25 @@ def submit(plan, args, say) -> dict[str, object]:
     return jobs
 
 
-def wait(jobs: dict[str, object], progress) -> None:
-    """Until every job has finished (requeues included); the progress bar counts finished cells."""
+def wait(jobs: dict[str, object], progress, cancel_on_interrupt: bool) -> None:
+    """Until every job has finished (requeues included); the progress bar counts finished cells. Interrupted
+    (Ctrl-C, SIGTERM), local jobs are cancelled with it, since they are this machine's processes; SLURM jobs
+    go on (`scancel` is the user's call) and `--status` follows them."""
     pending = dict(jobs)
-    while pending:
-        for name, job in list(pending.items()):
-            if job.done():
-                del pending[name]
-                progress.advance()
-        if pending:
-            progress.note(f"{len(pending)} job(s) running")
-            time.sleep(2.0)
+    try:
+        while pending:
+            for name, job in list(pending.items()):
+                if job.done():
+                    del pending[name]
+                    progress.advance()
+            if pending:
+                progress.note(f"{len(pending)} job(s) running")
+                time.sleep(2.0)
+    except KeyboardInterrupt:
+        if cancel_on_interrupt:
+            for job in pending.values():
+                job.cancel(check=False)
+        raise
 
 
 def slurm_state(runs_dir: Path, job_id: str) -> str:
@@ -250,6 +258,3 @@ def cell_lock(cell: C.Cell, launcher: str, job_id: str | None = None) -> CellLoc
     if job_id:
         owner["job_id"] = str(job_id)
     return CellLock(cell.dir, **owner)
-
-
-__all__ = ["CellBusy", "CellJob", "LAUNCHERS", "add_arguments", "cell_lock", "submit", "wait"]
