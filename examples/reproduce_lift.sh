@@ -12,8 +12,8 @@
 # evaluations. The final checkpoint lands in OUT_DIR/lift/<encoder>/scratch/train/checkpoints/last/pretrained_model.
 #
 # Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (resnet18 1200, dinov3_vits16  700), BATCH (32),
-# LR (5e-4), WARMUP (100), LR_SCHEDULE (cosine; any diffusers schedule name, e.g. constant_with_warmup),
-# NOISE_DRAWS (1: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
+# LR (5e-4), WARMUP (100), LR_SCHEDULE (constant_with_warmup; any diffusers schedule name, e.g. cosine),
+# NOISE_DRAWS (2: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
 # only), SAVE_EVERY.
 # Re-evaluate the checkpoint on other seeds with plain lerobot-eval (docs/results/README.md).
 set -euo pipefail
@@ -35,8 +35,8 @@ STEPS=${STEPS:-$DEFAULT_STEPS}
 BATCH=${BATCH:-32}
 LR=${LR:-5e-4}
 WARMUP=${WARMUP:-100}
-LR_SCHEDULE=${LR_SCHEDULE:-cosine}
-NOISE_DRAWS=${NOISE_DRAWS:-1}
+LR_SCHEDULE=${LR_SCHEDULE:-constant_with_warmup}
+NOISE_DRAWS=${NOISE_DRAWS:-2}
 EPISODES=${EPISODES:-50}
 EVAL_EVERY=${EVAL_EVERY:-$STEPS}
 SAVE_EVERY=${SAVE_EVERY:-$(( EVAL_EVERY < STEPS / 4 ? EVAL_EVERY : STEPS / 4 ))}
