@@ -326,6 +326,8 @@ def test_report_of_the_grid(grid_runs):
     assert re.search(r"\| 0\.\d\d \[0\.\d\d, \d\.\d\d\] \(\d/2\) · paper 1\.00 \| Imagenet-1k \| 11\.7M \|", test_row)
     assert "not run · paper 1.00" in test_row  # frozen and finetune were not part of this grid
     assert f"- Lift: {STEPS} steps, rollouts per checkpoint: test 2, train 2" in md
+    # what the saved policy departs from the paper's literal settings in, read from its config
+    assert "- state/action normalization `diffusion_policy` (ResNet18 scratch)" in md
     assert re.findall(r"\]\(([^)]+\.mp4)\)", md)
     for name in ("lift_resnet18_scratch.png", "overview.png"):
         assert (runs / "report" / "plots" / name).read_bytes()[:4] == b"\x89PNG"

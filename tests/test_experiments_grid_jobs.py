@@ -259,3 +259,5 @@ def test_the_jobs_report_equals_the_local_one(cluster_runs):
     assert [[r[k] for k in key] for r in jobs_rows] == [[r[k] for k in key] for r in local_rows]
     assert len(jobs_rows) == 4  # 2 cells x (test, and the train row the report shows as not evaluated)
     assert [r["successes"] for r in jobs_rows] == [r["successes"] for r in local_rows]
+    md = (jobs_runs / "report" / "report.md").read_text()
+    assert "- ResNet18 frozen: torchvision's pretrained BatchNorm, held in eval mode (the paper: fresh GroupNorm)" in md

@@ -287,12 +287,23 @@ def make_plan(args) -> Plan:
 
 def launcher_prefix(plan: Plan) -> list[str]:
     """lerobot-train itself, or `accelerate launch` of it on --processes N processes (LeRobot's multi-GPU way;
-    its torchrun launcher also starts N CPU processes over gloo where there is no GPU)."""
+    its torchrun launcher also starts N CPU processes over gloo where there is no GPU). Each launch gets a free
+    rendezvous port: two cells on one machine (submitit-local, or two SLURM jobs sharing a node) would both
+    take torchrun's default 29500, and the second would fail with EADDRINUSE."""
     processes = plan.args.processes
     if processes == 1:
         return [plan.scripts["lerobot-train"]]
     return [plan.scripts["accelerate"], "launch", "--multi_gpu", f"--num_processes={processes}", "--num_machines=1",
-            "--mixed_precision=no", "--dynamo_backend=no", plan.scripts["lerobot-train"]]  # fmt: skip
+            f"--main_process_port={_free_port()}", "--mixed_precision=no", "--dynamo_backend=no",
+            plan.scripts["lerobot-train"]]  # fmt: skip
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
 
 
 def train_command(plan: Plan, cell: C.Cell, resume_from: Path | None) -> list[str]:
