@@ -202,3 +202,14 @@ def test_cli_help_lists_convert(capsys):
         main(["convert", "--help"])
     out = capsys.readouterr().out
     assert "robomimic" in out and "pusht" in out
+
+
+def test_conversion_never_forks_this_process(robomimic_file, tmp_path):
+    """Two cameras, so LeRobot would encode them in a forked process pool; a child forked from this
+    multi-threaded process can deadlock for good. The converter encodes them in this process instead."""
+    import os
+
+    forks = []
+    os.register_at_fork(before=lambda: forks.append(os.getpid()))
+    convert("robomimic", robomimic_file, tmp_path / "robomimic", "--video")
+    assert forks == [], "the conversion forked this process"

@@ -8,6 +8,7 @@ jobs through submitit's local executor, which requeues on the same signal and ex
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -169,6 +170,24 @@ def _report_rows(runs: Path) -> list[dict]:
     return list(csv.DictReader((runs / "report" / "cells.csv").open()))
 
 
+def _preempt(job_pid: int, cell: C.Cell) -> None:
+    """Preempt a running cell's job as SLURM does: SIGUSR2 to the job, and its processes killed once it has
+    requeued itself. The training processes are held (SIGSTOP) from the moment the first checkpoint is seen,
+    so that the tiny training cannot finish its last steps while the signal is being handled."""
+    import psutil
+
+    training = [p for child in psutil.Process(job_pid).children() for p in child.children(recursive=True)]
+    for proc in training:
+        proc.send_signal(signal.SIGSTOP)
+    os.kill(job_pid, signal.SIGUSR2)
+    deadline = time.monotonic() + 120
+    while cell.status().get("status") != C.PENDING and time.monotonic() < deadline:
+        time.sleep(0.05)
+    for proc in training:
+        with contextlib.suppress(psutil.NoSuchProcess):
+            proc.kill()
+
+
 @pytest.fixture(scope="module")
 def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
     """The same 2 cells run twice: as submitit-local jobs with --processes 2, the ResNet scratch cell preempted
@@ -194,7 +213,7 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
                 seen["both_running"] |= all(r is not None for r in runners)
                 if seen["preempted_at"] is None and runners[0] and scratch.checkpoints():
                     seen["preempted_at"] = sorted(scratch.checkpoints())
-                    os.kill(runners[0]["pid"], signal.SIGUSR2)
+                    _preempt(runners[0]["pid"], scratch)
                 time.sleep(0.1)
             proc.wait(timeout=max(1.0, deadline - time.monotonic()))
         finally:

@@ -79,7 +79,10 @@ def write_dataset(
                     frame["task"] = info.task
                     dataset.add_frame(frame)
                 # One episode's frames in memory at a time; the encoded result goes straight to disk.
-                dataset.save_episode()
+                # Cameras are encoded in this process: LeRobot's parallel encoding forks a process pool from
+                # this multi-threaded one (torch, tqdm and PyAV threads), and a forked child can deadlock on a
+                # lock another thread held at the fork, hanging the conversion for good.
+                dataset.save_episode(parallel_encoding=False)
                 init_states[f"episode_{episode.index}"] = episode.init_state
                 if episode.model_file:
                     model_dir.mkdir(parents=True, exist_ok=True)
