@@ -42,10 +42,13 @@ def convert_in_child(src: Path, root: Path, *flags: str) -> tuple[float, float]:
 
 def replay_errors(env_name: str, steps: int = 40) -> dict:
     from lerobot_dinov3.datasets import abs_actions as A
+    from lerobot_dinov3.sim.actions import abs10_to_robosuite
+    from lerobot_dinov3.sim.robosuite_env import make_replay_env
+    from lerobot_dinov3.sim.state import eef_pose, set_flat_state
 
     env_args = {"env_name": env_name, "env_kwargs": {"robots": ["Panda"], "control_freq": 20}}
-    denv = A.make_replay_env(env_args, absolute=False)
-    aenv = A.make_replay_env(env_args, absolute=True)
+    denv = make_replay_env(env_args, absolute=False)
+    aenv = make_replay_env(env_args, absolute=True)
     conv = A.AbsoluteActionConverter(env_args)
     np.random.seed(0)
     denv.reset()
@@ -56,7 +59,7 @@ def replay_errors(env_name: str, steps: int = 40) -> dict:
         a = np.concatenate([rng.uniform(-0.6, 0.6, 3), rng.uniform(-0.3, 0.3, 3), [-1.0 if t < steps // 2 else 1.0]])
         denv.step(a)
         acts.append(a)
-        path.append(A.eef_pose(denv)[0])
+        path.append(eef_pose(denv, recompute=True)[0])
     states, acts, path = np.array(states), np.array(acts), np.array(path)
     t0 = time.perf_counter()
     abs10 = conv.convert(states, acts).astype(np.float32)
@@ -64,13 +67,13 @@ def replay_errors(env_name: str, steps: int = 40) -> dict:
     result = {"convert_frames_per_s": round(convert_fps)}
     for aligned in (False, True):
         aenv.reset()
-        A.set_sim_state(aenv, states[0])
+        set_flat_state(aenv, states[0])
         if aligned:
             A.align_controllers(aenv)
         got = []
         for a in abs10:
-            aenv.step(A.to_env_action(a))
-            got.append(A.eef_pose(aenv)[0])
+            aenv.step(abs10_to_robosuite(a))
+            got.append(eef_pose(aenv, recompute=True)[0])
         result[f"open_loop_max_m_{'aligned' if aligned else 'unaligned'}"] = float(
             np.linalg.norm(np.array(got) - path, axis=1).max()
         )

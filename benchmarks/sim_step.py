@@ -45,7 +45,7 @@ def timed_resets(env, n: int) -> float:
 def physics_step_time(task: str, n: int, rng) -> float:
     """Seconds per step of the same robosuite scene built without cameras: the controller + physics floor
     that no render setting can go below."""
-    from lerobot_dinov3.envs.robomimic_env import make_robosuite_env
+    from lerobot_dinov3.sim.robosuite_env import make_robosuite_env
 
     env = make_robosuite_env(task, use_cameras=False)
     env.reset()
@@ -96,9 +96,9 @@ def episodes_per_min(batch: int, steps: int, step_s: float, reset_s: float) -> f
 
 def main() -> None:
     from lerobot_dinov3.envs.configs import PushtDPEnvConfig, RobomimicEnvConfig
-    from lerobot_dinov3.envs.features import PUSHT_MAX_STEPS, ROBOMIMIC_MAX_STEPS
     from lerobot_dinov3.envs.pusht_env import PushtDPEnv
     from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
+    from lerobot_dinov3.features import PUSHT_MAX_STEPS, ROBOMIMIC_MAX_STEPS
 
     print(f"# sim_step benchmark  {time.strftime('%Y-%m-%d %H:%M')}  {platform.node()}  cpus={os.cpu_count()}")
     print(f"# load average at start: {os.getloadavg()[0]:.2f}  MUJOCO_GL={os.environ['MUJOCO_GL']}")

@@ -21,7 +21,7 @@ def main(csv_path: Path, png_path: Path) -> None:
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    from lerobot_dinov3.experiments.stats import wilson_interval
+    from lerobot_dinov3.stats import wilson_interval
 
     rows = list(csv.DictReader(csv_path.open()))
     recipes: dict[str, list[dict]] = {}

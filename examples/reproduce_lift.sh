@@ -78,8 +78,8 @@ stage "4/4 report"
 import sys
 from pathlib import Path
 
-from lerobot_dinov3.experiments.eval_results import find_eval_results
-from lerobot_dinov3.experiments.stats import wilson_interval
+from lerobot_dinov3.eval_results import find_eval_results
+from lerobot_dinov3.stats import wilson_interval
 from lerobot_dinov3.policy.precision import describe_machine
 
 out, encoder, steps, seconds = Path(sys.argv[1]), sys.argv[2], int(sys.argv[3]), int(sys.argv[4])

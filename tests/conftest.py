@@ -110,7 +110,7 @@ def make_robomimic_like_dataset(root: Path, episodes: int = 2, frames: int = 24,
     """Two 84x84 cameras + 9-d state + `action_dim` action at 20 fps, like a converted robomimic dataset."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from lerobot_dinov3.envs.features import ROBOMIMIC_CAMERAS, ROBOMIMIC_FPS, robomimic_features
+    from lerobot_dinov3.features import ROBOMIMIC_CAMERAS, ROBOMIMIC_FPS, robomimic_features
 
     features = robomimic_features("abs" if action_dim == 10 else "delta")
     for key in ROBOMIMIC_CAMERAS.values():

@@ -17,10 +17,13 @@ import numpy as np
 import pytest
 
 from dataset_sources import LIFT_ENV_ARGS, varied_images, write_robomimic
+from lerobot_dinov3 import features as F
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.datasets import abs_actions as A
-from lerobot_dinov3.envs import features as F
-from lerobot_dinov3.envs.rotations import rotation_6d_to_matrix
+from lerobot_dinov3.sim.actions import abs10_to_robosuite
+from lerobot_dinov3.sim.robosuite_env import make_replay_env
+from lerobot_dinov3.sim.rotations import rotation_6d_to_matrix
+from lerobot_dinov3.sim.state import eef_pose, set_flat_state
 
 STEPS = 30
 PATH_TOL_M = 1e-5
@@ -32,16 +35,16 @@ def scripted_delta_rollout(env, seed: int, steps: int):
     np.random.seed(seed)
     env.reset()
     rng = np.random.default_rng(seed)
-    target = A.eef_pose(env)[0] + rng.uniform([-0.1, -0.1, -0.1], [0.1, 0.1, 0.05])
+    target = eef_pose(env, recompute=True)[0] + rng.uniform([-0.1, -0.1, -0.1], [0.1, 0.1, 0.05])
     states, actions, pos, ori = [], [], [], []
     for t in range(steps):
         states.append(env.sim.get_state().flatten())
-        eef = A.eef_pose(env)[0]
+        eef = eef_pose(env, recompute=True)[0]
         action = np.concatenate([np.clip(10 * (target - eef), -1, 1), rng.uniform(-0.3, 0.3, 3),
                                  [-1.0 if t < steps // 2 else 1.0]])  # fmt: skip
         env.step(action)
         actions.append(action)
-        p, r = A.eef_pose(env)
+        p, r = eef_pose(env, recompute=True)
         pos.append(p)
         ori.append(r)
     return np.array(states), np.array(actions), np.array(pos), np.array(ori)
@@ -49,7 +52,7 @@ def scripted_delta_rollout(env, seed: int, steps: int):
 
 @pytest.fixture(scope="module")
 def rollout():
-    env = A.make_replay_env(LIFT_ENV_ARGS, absolute=False)
+    env = make_replay_env(LIFT_ENV_ARGS, absolute=False)
     try:
         return [scripted_delta_rollout(env, seed, STEPS) for seed in (0, 1)]
     finally:
@@ -99,14 +102,14 @@ def test_abs_actions_reproduce_delta_path(rollout, converted, episode):
     rot = rotation_6d_to_matrix(actions[:, 3:9])
     assert np.allclose(rot @ np.swapaxes(rot, 1, 2), np.eye(3), atol=1e-5)
 
-    env = A.make_replay_env(LIFT_ENV_ARGS, absolute=True)
+    env = make_replay_env(LIFT_ENV_ARGS, absolute=True)
     try:
-        A.set_sim_state(env, states[0])
+        set_flat_state(env, states[0])
         A.align_controllers(env)
         path, path_ori = [], []
         for action in actions:
-            env.step(A.to_env_action(action))
-            p, r = A.eef_pose(env)
+            env.step(abs10_to_robosuite(action))
+            p, r = eef_pose(env, recompute=True)
             path.append(p)
             path_ori.append(r)
     finally:
@@ -122,7 +125,7 @@ def test_abs_actions_reproduce_delta_path(rollout, converted, episode):
 def test_one_step_replay_error_is_tiny(rollout):
     states, delta, _, _ = rollout[0]
     converter = A.AbsoluteActionConverter(LIFT_ENV_ARGS)
-    env = A.make_replay_env(LIFT_ENV_ARGS, absolute=True)
+    env = make_replay_env(LIFT_ENV_ARGS, absolute=True)
     try:
         abs10 = converter.convert(states, delta).astype(np.float32)
         err = A.one_step_replay_error(env, states, abs10)
@@ -139,7 +142,7 @@ def test_goal_is_world_frame():
     try:
         env = converter.env
         state = env.sim.get_state().flatten()
-        eef_world = A.eef_pose(env)[0]
+        eef_world = eef_pose(env, recompute=True)[0]
         out = converter.convert(state[None], np.array([[0, 0, 0, 0, 0, 0, -1.0]]))
         arm = env.robots[0].part_controllers["right"]
         assert arm.input_ref_frame == "base"

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from dataset_sources import pusht_arrays, robomimic_demo, write_pusht, write_robomimic
+from lerobot_dinov3 import features as F
 from lerobot_dinov3.cli import main
-from lerobot_dinov3.envs import features as F
 
 VIDEO_MEAN_TOL = 6.0
 ROBOMIMIC_LENGTHS = [9, 14, 11, 8, 12, 10, 13, 9, 10, 12, 11]  # 11 demos: hdf5 lists demo_10 before demo_2

@@ -14,10 +14,10 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.envs.utils import env_to_policy_features
 from scipy.spatial.transform import Rotation
 
-from lerobot_dinov3.envs import features as F
+from lerobot_dinov3 import features as F
 from lerobot_dinov3.envs.configs import PushtDPEnvConfig, RobomimicEnvConfig
 from lerobot_dinov3.envs.init_states import load_init_states, pick_init_state, save_init_states
-from lerobot_dinov3.envs.rotations import (
+from lerobot_dinov3.sim.rotations import (
     axis_angle_to_rotation_6d,
     matrix_to_rotation_6d,
     rotation_6d_to_axis_angle,

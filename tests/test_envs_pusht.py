@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from lerobot_dinov3.envs import features as F
+from lerobot_dinov3 import features as F
 from lerobot_dinov3.envs.configs import PushtDPEnvConfig
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.envs.pusht_env import PushtDPEnv, dp_initial_state

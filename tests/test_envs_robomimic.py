@@ -11,11 +11,11 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from lerobot.envs.utils import preprocess_observation
 
-from lerobot_dinov3.envs import features as F
+from lerobot_dinov3 import features as F
 from lerobot_dinov3.envs.configs import RobomimicEnvConfig
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
-from lerobot_dinov3.envs.robosuite_render import RenderOnOwnContext, ensure_render_setting
+from lerobot_dinov3.sim.render import RenderOnOwnContext, ensure_render_setting
 
 _ENVS: dict[tuple[str, str], RobomimicEnv] = {}
 

@@ -23,8 +23,9 @@ import numpy as np
 import pytest
 
 from conftest import make_robomimic_like_dataset, subprocess_env
-from lerobot_dinov3.cli import UserError, main
+from lerobot_dinov3.cli import main
 from lerobot_dinov3.envs.init_states import save_init_states
+from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import grid_cli
 

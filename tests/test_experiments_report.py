@@ -10,10 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from lerobot_dinov3.cli import UserError, main
+from lerobot_dinov3.cli import main
+from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments.paper_table import PAPER_TABLE_I
-from lerobot_dinov3.experiments.stats import wilson_interval
+from lerobot_dinov3.stats import wilson_interval
 
 PAPER_TEX = Path(__file__).resolve().parents[2] / "shared" / "seed" / "dinov3-diffusion-policy-paper.tex"
 

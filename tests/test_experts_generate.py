@@ -16,7 +16,7 @@ import pytest
 import zarr
 
 from conftest import lerobot_script, run_concurrently, subprocess_env
-from lerobot_dinov3.envs import features as F
+from lerobot_dinov3 import features as F
 
 ROBOMIMIC_TASKS = ("lift", "can", "square")
 STATE_DIMS = {"lift": 32, "can": 71, "square": 45}
@@ -89,8 +89,8 @@ def test_robomimic_layout_matches_upstream_readers(generated, task):
 @pytest.mark.slow
 @pytest.mark.parametrize("task", ROBOMIMIC_TASKS)
 def test_robomimic_states_reproduce_the_stored_images_in_the_eval_env(generated, task):
-    from lerobot_dinov3.datasets.abs_actions import make_replay_env
     from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
+    from lerobot_dinov3.sim.robosuite_env import make_replay_env
 
     with h5py.File(generated[task], "r") as f:
         demo = f["data/demo_1"]

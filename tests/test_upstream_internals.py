@@ -13,9 +13,9 @@ first; a failure names the internal and the module of ours that relies on it.
 | transformers `PretrainedConfig._attn_implementation` | policy/vision_encoders.py, policy/pretrained_encoders.py | switch the ViT's attention kernel after loading |
 | torch `torch.cpu._is_amx_tile_supported`, `_is_avx512_bf16_supported` | policy/precision.py | whether oneDNN has native bf16 |
 | torch `torch._inductor.config.freezing` | policy/compiled_modules.py | fold a frozen backbone's weights into its compiled graph |
-| robosuite `MjSim._render_context_offscreen`, `MjRenderContext.con` / `_set_mujoco_context_and_buffers()`, `sim.model._model` | envs/robosuite_render.py | rebuild the GL context without MSAA |
-| robosuite `macros.IMAGE_CONVENTION` (global) | envs/robomimic_env.py | robomimic's vertically flipped images |
-| robosuite `MujocoEnv._check_success()`, `_get_observations(force_update)`, `sim.data._data` | envs/robomimic_env.py | success, observations after a state reset, MuJoCo's warning counters |
+| robosuite `MjSim._render_context_offscreen`, `MjRenderContext.con` / `_set_mujoco_context_and_buffers()`, `sim.model._model` | sim/render.py | rebuild the GL context without MSAA |
+| robosuite `macros.IMAGE_CONVENTION` (global) | sim/robosuite_env.py | robomimic's vertically flipped images |
+| robosuite `MujocoEnv._check_success()`, `_get_observations(force_update)`, `sim.data._data` | envs/robomimic_env.py, sim/health.py | success, observations after a state reset, MuJoCo's warning counters |
 | submitit `SlurmExecutor._convert_parameters` / `_internal_update_parameters` / `_make_submission_file_text` / `_submitit_command_str` / `affinity` | experiments/grid_jobs.py | print the sbatch script without a cluster (`grid --dry-run`) |
 """
 

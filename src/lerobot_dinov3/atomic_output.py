@@ -24,7 +24,15 @@ import time
 from collections.abc import Iterator
 from pathlib import Path
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3.errors import UserError
+
+
+def add_output_flags(parser, target_flag: str) -> None:
+    """`--overwrite` (with `atomic_output`'s meaning) and `--no-progress`, for a command writing `target_flag`."""
+    parser.add_argument(
+        "--overwrite", action="store_true", help=f"replace an existing {target_flag} once the new one is done"
+    )
+    parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
 
 
 def _first_missing_ancestor(path: Path) -> Path | None:

@@ -11,6 +11,8 @@ import argparse
 import importlib
 import sys
 
+from lerobot_dinov3.errors import UserError
+
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "convert": (
@@ -34,10 +36,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "push a trained policy with its model card to a (Hub-compatible) registry",
     ),
 }
-
-
-class UserError(Exception):
-    """Bad input from the user: printed as one line, never as a traceback."""
 
 
 def build_parser() -> argparse.ArgumentParser:

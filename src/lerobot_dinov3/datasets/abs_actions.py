@@ -17,108 +17,16 @@ robosuite 1.5.1 differences from the robosuite 1.2 that recorded robomimic ph (b
 
 from __future__ import annotations
 
-import copy
-import inspect
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from lerobot_dinov3.envs.controller_state import align_controllers
-from lerobot_dinov3.envs.rotations import axis_angle_to_rotation_6d, rotation_6d_to_axis_angle
-
-# env kwargs that only concern rendering or observations: a replay env needs neither.
-_RENDER_OVERRIDES = {
-    "has_renderer": False,
-    "has_offscreen_renderer": False,
-    "use_camera_obs": False,
-    "ignore_done": True,
-    "hard_reset": False,
-}
-
-
-def controller_is_absolute(env_kwargs: dict) -> bool:
-    """Whether the file's controller config says its actions are already absolute (e.g. DP's image_abs.hdf5)."""
-    cfg = env_kwargs.get("controller_configs") or {}
-    arm_cfgs = [cfg] if "type" in cfg and "body_parts" not in cfg else list(_arm_configs(cfg))
-    for arm in arm_cfgs:
-        if arm.get("control_delta") is False or arm.get("input_type") == "absolute":
-            return True
-    return False
-
-
-def _arm_configs(composite: dict):
-    for name, part in composite.get("body_parts", {}).items():
-        if name in ("right", "left") and isinstance(part, dict):
-            yield part
-
-
-def composite_controller_config(env_kwargs: dict, absolute: bool) -> dict:
-    """The file's controller config as a robosuite 1.5 composite config, forced to delta or absolute input."""
-    from robosuite import load_composite_controller_config
-    from robosuite.controllers.composite.composite_controller_factory import (
-        refactor_composite_controller_config,
-    )
-
-    robots = env_kwargs.get("robots", "Panda")
-    robot = robots[0] if isinstance(robots, (list, tuple)) else robots
-    old = env_kwargs.get("controller_configs")
-    if old is None:
-        cfg = load_composite_controller_config(robot=robot)
-    else:
-        cfg = refactor_composite_controller_config(copy.deepcopy(old), robot_type=robot, arms=["right"])
-    cfg = copy.deepcopy(cfg)
-    for arm in _arm_configs(cfg):
-        arm.pop("control_delta", None)
-        if absolute:
-            arm["input_type"] = "absolute"
-            arm["input_ref_frame"] = "world"
-        else:
-            arm["input_type"] = "delta"
-    return cfg
-
-
-def make_replay_env(env_args: dict, absolute: bool):
-    """A camera-less robosuite env built from a robomimic file's env_args."""
-    import robosuite
-    from robosuite.environments.base import REGISTERED_ENVS
-
-    env_name = env_args["env_name"]
-    kwargs = dict(env_args.get("env_kwargs", {}))
-    accepted = set(inspect.signature(REGISTERED_ENVS[env_name].__init__).parameters)
-    # Files from older robosuite carry kwargs 1.5.1 no longer knows (and camera settings we do not need).
-    kwargs = {k: v for k, v in kwargs.items() if k in accepted}
-    kwargs.update(_RENDER_OVERRIDES)
-    kwargs.pop("camera_names", None)
-    kwargs["controller_configs"] = composite_controller_config(env_args.get("env_kwargs", {}), absolute)
-    kwargs.setdefault("robots", "Panda")
-    env = robosuite.make(env_name, **kwargs)
-    env.reset()
-    return env
-
-
-def set_sim_state(env, state: np.ndarray) -> None:
-    env.sim.set_state_from_flattened(np.asarray(state, dtype=np.float64))
-    env.sim.forward()
-
-
-def _arm(env):
-    robot = env.robots[0]
-    return robot, robot.part_controllers["right"]
-
-
-def eef_pose(env) -> tuple[np.ndarray, np.ndarray]:
-    """World-frame grip-site position and rotation matrix, as the OSC controller sees them."""
-    _, arm = _arm(env)
-    arm.update(force=True)
-    return np.array(arm.ref_pos), np.array(arm.ref_ori_mat)
-
-
-def world_goal(arm) -> tuple[np.ndarray, np.ndarray]:
-    """The controller's goal pose mapped from its input_ref_frame to the world frame."""
-    if arm.input_ref_frame == "world":
-        return np.array(arm.goal_pos), np.array(arm.goal_ori)
-    return arm.origin_pos + arm.origin_ori @ arm.goal_pos, arm.origin_ori @ arm.goal_ori
+from lerobot_dinov3.sim.actions import abs10_to_robosuite
+from lerobot_dinov3.sim.controllers import align_controllers, arm_controller, world_goal
+from lerobot_dinov3.sim.robosuite_env import make_replay_env
+from lerobot_dinov3.sim.rotations import axis_angle_to_rotation_6d
+from lerobot_dinov3.sim.state import eef_pose, flat_state, set_flat_state
 
 
 class AbsoluteActionConverter:
@@ -126,13 +34,13 @@ class AbsoluteActionConverter:
 
     def __init__(self, env_args: dict):
         self.env = make_replay_env(env_args, absolute=False)
-        self.state_dim = self.env.sim.get_state().flatten().shape[0]
+        self.state_dim = flat_state(self.env).shape[0]
 
     def convert(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        robot, arm = _arm(self.env)
+        robot, arm = arm_controller(self.env)
         out = np.empty((len(actions), 10), dtype=np.float64)
         for t, (state, action) in enumerate(zip(states, actions, strict=True)):
-            set_sim_state(self.env, state)
+            set_flat_state(self.env, state)
             # Origin (base pose) and eef reference must be read from *this* state, not the previous one.
             robot.composite_controller.update_state()
             arm.update(force=True)
@@ -145,18 +53,6 @@ class AbsoluteActionConverter:
 
     def close(self) -> None:
         self.env.close()
-
-
-def absolute_from_rotvec(actions: np.ndarray) -> np.ndarray:
-    """[pos, rotvec, gripper] (already-absolute files) -> [pos, rotation_6d, gripper]."""
-    actions = np.asarray(actions, dtype=np.float64)
-    return np.concatenate([actions[:, :3], axis_angle_to_rotation_6d(actions[:, 3:6]), actions[:, 6:7]], axis=1)
-
-
-def to_env_action(abs10: np.ndarray) -> np.ndarray:
-    """10-d dataset action -> the 7-d [pos, rotvec, gripper] an absolute-OSC env steps with."""
-    abs10 = np.asarray(abs10, dtype=np.float64)
-    return np.concatenate([abs10[..., :3], rotation_6d_to_axis_angle(abs10[..., 3:9]), abs10[..., 9:]], axis=-1)
 
 
 @dataclass
@@ -179,14 +75,14 @@ def one_step_replay_error(abs_env, states: np.ndarray, abs_actions: np.ndarray) 
     pos_err, rot_err = [], []
     targets = []
     for state in states[1:]:
-        set_sim_state(abs_env, state)
-        targets.append(eef_pose(abs_env))
-    set_sim_state(abs_env, states[0])
+        set_flat_state(abs_env, state)
+        targets.append(eef_pose(abs_env, recompute=True))
+    set_flat_state(abs_env, states[0])
     align_controllers(abs_env)
     for t in range(len(states) - 1):
-        set_sim_state(abs_env, states[t])
-        abs_env.step(to_env_action(abs_actions[t]))
-        pos, ori = eef_pose(abs_env)
+        set_flat_state(abs_env, states[t])
+        abs_env.step(abs10_to_robosuite(abs_actions[t]))
+        pos, ori = eef_pose(abs_env, recompute=True)
         target_pos, target_ori = targets[t]
         pos_err.append(np.linalg.norm(pos - target_pos))
         rot_err.append(np.linalg.norm(Rotation.from_matrix(ori @ target_ori.T).as_rotvec()))

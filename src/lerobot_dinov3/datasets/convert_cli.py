@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from lerobot_dinov3.atomic_output import add_output_flags
+
 
 def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--root", required=True, help="output dataset directory (must not exist unless --overwrite)")
@@ -22,8 +24,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
         action="store_false",
         help="embed cameras losslessly as PNG in the parquet files (larger, exact)",
     )
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing --root once the new one is done")
-    parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    add_output_flags(parser, "--root")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3.errors import UserError
 
 
 @dataclass

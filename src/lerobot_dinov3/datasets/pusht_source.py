@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3 import features as F
 from lerobot_dinov3.datasets.episodes import Episode, Source, SourceInfo, check_finite
-from lerobot_dinov3.envs import features as F
+from lerobot_dinov3.errors import UserError
 
 _SIM_STATE_DIM = 5
 # Diffusion Policy holds out max(1, round(0.02 N)) episodes chosen with seed 42 (get_val_mask in its

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3 import features as F
 from lerobot_dinov3.datasets.episodes import Episode, Source, SourceInfo, check_finite
-from lerobot_dinov3.envs import features as F
+from lerobot_dinov3.errors import UserError
 
 _DEMO_NAME = re.compile(r"demo_(0|[1-9][0-9]*)")
 _ACTION_DIM_IN_FILE = 7  # [pos(3), axis-angle(3), gripper] - delta, or absolute in DP's *_abs.hdf5
@@ -192,9 +192,10 @@ class RobomimicSource(Source):
         if self.action_space == "delta":
             return actions
         from lerobot_dinov3.datasets import abs_actions
+        from lerobot_dinov3.sim.actions import robosuite_to_abs10
 
-        if self.already_absolute:
-            return abs_actions.absolute_from_rotvec(actions)
+        if self.already_absolute:  # [pos, rotvec, gripper] -> [pos, rotation_6d, gripper]
+            return robosuite_to_abs10(actions)
         if self._converter is None:
             self._converter = abs_actions.AbsoluteActionConverter(self.env_args)
             if self._converter.state_dim != states.shape[1]:
@@ -237,6 +238,6 @@ class RobomimicSource(Source):
 
 
 def _file_is_absolute(env_args: dict) -> bool:
-    from lerobot_dinov3.datasets.abs_actions import controller_is_absolute
+    from lerobot_dinov3.sim.controllers import controller_is_absolute
 
     return controller_is_absolute(env_args.get("env_kwargs", {}))

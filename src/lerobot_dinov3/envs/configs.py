@@ -18,9 +18,9 @@ from functools import partial
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
-from lerobot_dinov3.envs import features as F
+from lerobot_dinov3 import features as F
 from lerobot_dinov3.envs.init_states import resolve_init_states_path
-from lerobot_dinov3.envs.robosuite_render import RENDER_SETTINGS  # light: mujoco is imported lazily there
+from lerobot_dinov3.sim.render import RENDER_SETTINGS  # light: mujoco is imported lazily there
 
 _FEATURE_TYPES = {"video": FeatureType.VISUAL, "image": FeatureType.VISUAL}
 
@@ -75,7 +75,7 @@ class RobomimicEnvConfig(EnvConfig):
     fps: int = F.ROBOMIMIC_FPS
     action_space: str = "delta"  # delta: 7-d OSC delta (robomimic ph); abs: 10-d pos + rotation_6d + gripper
     episode_length: int = F.ROBOMIMIC_MAX_STEPS
-    render: str = "fast"  # robosuite_render.py; must match how the training demos were rendered
+    render: str = "fast"  # sim/render.py; must match how the training demos were rendered
     init_states_path: str | None = None  # dataset root or .npz with episode_<i> states ("train" rows)
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)

@@ -23,12 +23,13 @@ import logging
 from typing import Any
 
 import gym_pusht  # noqa: F401  (registers gym_pusht/* in whichever process imports this module)
-import gymnasium as gym
 import numpy as np
 from gym_pusht.envs.pusht import PushTEnv
 from gymnasium import spaces
 
-from lerobot_dinov3.envs.features import (
+from lerobot_dinov3.envs.episode_end import LatchedEpisodeEnd
+from lerobot_dinov3.envs.init_states import load_init_states, requested_init_state
+from lerobot_dinov3.features import (
     PUSHT_ACTION_DIM,
     PUSHT_FPS,
     PUSHT_IMAGE_SIZE,
@@ -37,7 +38,6 @@ from lerobot_dinov3.envs.features import (
     PUSHT_SUCCESS_COVERAGE,
     PUSHT_TASK_DESCRIPTION,
 )
-from lerobot_dinov3.envs.init_states import load_init_states, requested_init_state
 
 logger = logging.getLogger(__name__)
 
@@ -60,7 +60,7 @@ def dp_initial_state(seed: int) -> np.ndarray:
     )
 
 
-class PushtDPEnv(gym.Env):
+class PushtDPEnv(LatchedEpisodeEnd):
     metadata = {"render_modes": ["rgb_array"], "render_fps": PUSHT_FPS}
 
     def __init__(
@@ -91,7 +91,6 @@ class PushtDPEnv(gym.Env):
         self._t = 0
         self._score = 0.0
         self._obs: dict | None = None
-        self._finished: tuple | None = None
         self.initial_state: np.ndarray | None = None  # the 5-d state the current episode was reset with
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -115,15 +114,12 @@ class PushtDPEnv(gym.Env):
         self.initial_state = state
         self._t = 0
         self._score = 0.0
-        self._finished = None
+        self._start_episode()
         self._obs = self._format_obs(raw)
         info.update(is_success=False, coverage=self._coverage(), score=0.0)
         return self._obs, info
 
-    def step(self, action):
-        if self._finished is not None:
-            obs, _, terminated, truncated, info = self._finished
-            return obs, 0.0, terminated, truncated, info
+    def _step(self, action):
         action = np.asarray(action, dtype=np.float64).reshape(-1)
         if action.shape != (PUSHT_ACTION_DIM,):
             raise ValueError(f"expected a {PUSHT_ACTION_DIM}-d action, got shape {action.shape}")
@@ -142,7 +138,6 @@ class PushtDPEnv(gym.Env):
         if failure is not None:
             logger.warning("pusht: simulator failure at step %d, episode counted as failed: %s", self._t, failure)
             info = {"is_success": False, "coverage": 0.0, "score": self._score, "sim_failure": failure}
-            self._finished = (self._obs, 0.0, True, False, info)
             return self._obs, 0.0, True, False, info
 
         self._obs = self._format_obs(raw)
@@ -152,8 +147,6 @@ class PushtDPEnv(gym.Env):
         terminated = success
         truncated = (not terminated) and self._t >= self._max_episode_steps
         info = {"is_success": success, "coverage": coverage, "score": self._score}
-        if terminated or truncated:
-            self._finished = (self._obs, 0.0, terminated, truncated, info)
         return self._obs, reward, terminated, truncated, info
 
     def get_state(self) -> np.ndarray:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3.errors import UserError
 
 PROCESSOR_FILES = ("policy_preprocessor.json", "policy_postprocessor.json")
 

@@ -33,7 +33,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import study
 
@@ -153,7 +153,7 @@ _STATE_SIZES = {"lift": 32, "can": 71, "square": 45, "pusht": 5}
 
 
 def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInfo:
-    from lerobot_dinov3.envs import features as F
+    from lerobot_dinov3 import features as F
 
     info_path = root / "meta" / "info.json"
     if not info_path.is_file():
@@ -427,8 +427,8 @@ def resume_point(cell: C.Cell, say) -> Path | None:
 
 def train_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> tuple[str, str]:
     """Bring the cell's training to its final step. Returns (status, message); status '' means trained."""
-    from lerobot_dinov3.experiments.logged_run import run_logged
-    from lerobot_dinov3.experiments.weights import TRAIN_LOG_MARKERS
+    from lerobot_dinov3.experiments.logged_run import log_tail, run_logged
+    from lerobot_dinov3.experiments.weights import weights_failure
 
     final = plan.steps[cell.task]
     checkpoints = cell.checkpoints()
@@ -455,9 +455,9 @@ def train_cell(plan: Plan, cell: C.Cell, progress: _Progress, env: dict) -> tupl
     progress.note(f"{cell.name} train")
     code = run_logged(cmd, log, env, on_line)
     if code != 0:
-        weights_line = _first_error_line(log, TRAIN_LOG_MARKERS)
-        if any(m in weights_line for m in TRAIN_LOG_MARKERS):
-            return C.WEIGHTS_UNAVAILABLE, weights_line
+        problem = weights_failure(log_tail(log, 200).splitlines())
+        if problem is not None:
+            return C.WEIGHTS_UNAVAILABLE, problem
         return C.FAILED, f"lerobot-train exited with {code} ({_first_error_line(log)}); see {log}"
     checkpoints = cell.checkpoints()
     if not checkpoints or max(checkpoints) < final:

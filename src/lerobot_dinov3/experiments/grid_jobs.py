@@ -24,7 +24,7 @@ import json
 import time
 from pathlib import Path
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments.cell_lock import CellLock, describe_holder, holder
 

@@ -10,14 +10,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments.cell_lock import describe_holder, holder
 
 
 def cell_state(cell: C.Cell, jobs: dict) -> tuple[str, str]:
     """(state, detail) of one cell."""
-    from lerobot_dinov3.experiments.eval_results import find_eval_results
+    from lerobot_dinov3.eval_results import find_eval_results
 
     checkpoints = cell.checkpoints()
     last = f"last checkpoint: step {max(checkpoints)}" if checkpoints else "no checkpoint yet"

@@ -12,7 +12,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3.errors import UserError
 
 
 def add_arguments(parser) -> None:
@@ -50,8 +50,8 @@ def push(run_dir: Path, repo_id: str, checkpoint: str = "last", private: bool = 
     from lerobot.configs import PreTrainedConfig
 
     import lerobot_policy_dinov3  # noqa: F401  (registers the config type)
+    from lerobot_dinov3.eval_results import find_eval_results
     from lerobot_dinov3.experiments.checkpoint_check import verify_pretrained_model
-    from lerobot_dinov3.experiments.eval_results import find_eval_results
     from lerobot_dinov3.policy.model_card import build_model_card
 
     run_dir = Path(run_dir)

@@ -19,7 +19,7 @@ import json
 import os
 from pathlib import Path
 
-from lerobot_dinov3.cli import UserError
+from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import study
 from lerobot_dinov3.experiments.paper_table import (
@@ -31,7 +31,7 @@ from lerobot_dinov3.experiments.paper_table import (
     paper_value,
 )
 from lerobot_dinov3.experiments.results import SELECTIONS, CellResults, ci, collect
-from lerobot_dinov3.experiments.stats import format_rate
+from lerobot_dinov3.stats import format_rate
 
 TABLE_COLUMNS = ["Task", "Architecture", "Split", "No Pretrained", "Dataset", "Parameters", "Frozen", "Finetuning"]
 STATE_TEXT = {C.NOT_RUN: "not run", C.FAILED: "failed", C.WEIGHTS_UNAVAILABLE: "weights unavailable",

@@ -10,10 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lerobot_dinov3.eval_results import EvalResult, read_eval_info
 from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import study
-from lerobot_dinov3.experiments.eval_results import EvalResult, read_eval_info
-from lerobot_dinov3.experiments.stats import wilson_interval
+from lerobot_dinov3.stats import wilson_interval
 
 SELECTIONS = ("last", "best")
 

@@ -14,8 +14,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-ENCODERS = ("resnet18", "dinov3_vits16")
-REGIMES = ("scratch", "frozen", "finetune")
+from lerobot_dinov3.policy.encoder_choices import ENCODER_REGIMES, default_pretrained_encoder
+
+ENCODERS = ("resnet18", "dinov3_vits16")  # the two the study compares
+REGIMES = ENCODER_REGIMES
 SPLITS = ("train", "test")
 
 # Diffusion Policy's test rollouts start at seed 100000 (`test_start_seed`); train rollouts replay the
@@ -109,11 +111,9 @@ POLICY_SETTINGS: dict = {
 # frozen variant: --train-arg=--policy.use_group_norm=true.
 USE_GROUP_NORM = {"scratch": True, "frozen": False, "finetune": True}
 
-# Weights the study's pretrained regimes start from (the policy's own defaults, written out).
-PRETRAINED_SOURCES = {
-    "resnet18": "torchvision:IMAGENET1K_V1",  # ImageNet-1k
-    "dinov3_vits16": "facebook/dinov3-vits16-pretrain-lvd1689m",  # LVD-1689M, gated on the Hub
-}
+# Weights the study's pretrained regimes start from: the policy's defaults (torchvision's ImageNet-1k
+# ResNet-18; Meta's LVD-1689M ViT-S/16, gated on the Hub).
+PRETRAINED_SOURCES = {encoder: default_pretrained_encoder(encoder) for encoder in ENCODERS}
 
 
 def steps_for_epochs(epochs: float, episodes: int, frames: int, batch_size: int = BATCH_SIZE) -> int:

@@ -14,7 +14,7 @@ from functools import cache
 @cache
 def pretrained_weights_problem(encoder: str, source: str) -> str | None:
     """None if `source` loads for `encoder`, otherwise the one-paragraph reason (no traceback)."""
-    from lerobot_dinov3.policy.configuration_diffusion_dinov3 import RESNET_ENCODERS
+    from lerobot_dinov3.policy.encoder_choices import RESNET_ENCODERS
     from lerobot_dinov3.policy.pretrained_encoders import PretrainedEncoderError, _read_resnet_state_dict, load_dinov3
 
     try:
@@ -29,6 +29,14 @@ def pretrained_weights_problem(encoder: str, source: str) -> str | None:
     return None
 
 
-# What lerobot-train prints when the encoder cannot be loaded after all (e.g. the check passed on a
-# cached file that the training process cannot read): the cell is then also `weights_unavailable`.
-TRAIN_LOG_MARKERS = ("PretrainedEncoderError", "Could not load the pretrained", "Could not download torchvision's")
+def weights_failure(log_lines: list[str]) -> str | None:
+    """Why a lerobot-train run could not load its encoder after all (e.g. the check passed on a cached file
+    that the training process cannot read), or None: found by the exception's type, which Python prints
+    qualified at the end of the traceback, so the policy's wording can change freely."""
+    from lerobot_dinov3.policy.pretrained_encoders import PretrainedEncoderError
+
+    prefix = f"{PretrainedEncoderError.__module__}.{PretrainedEncoderError.__qualname__}: "
+    for line in reversed(log_lines):
+        if line.startswith(prefix):
+            return line[len(prefix) :].strip()
+    return None

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from lerobot_dinov3.envs.robomimic_env import eef_site_pose
 from lerobot_dinov3.experts.osc import Noise, delta_action, rotation_error
+from lerobot_dinov3.sim.state import eef_pose
 
 
 class RobosuiteExpert:
@@ -35,7 +35,7 @@ class RobosuiteExpert:
     # -- helpers for subclasses --------------------------------------------------------------------
 
     def eef(self) -> tuple[np.ndarray, np.ndarray]:
-        return eef_site_pose(self.env)
+        return eef_pose(self.env)
 
     def reached(self, target_pos, target_rot, pos_tol: float, rot_tol: float = 0.1, axes=slice(0, 3)) -> bool:
         pos, rot = self.eef()

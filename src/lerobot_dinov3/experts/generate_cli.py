@@ -10,8 +10,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from lerobot_dinov3.cli import UserError
-from lerobot_dinov3.envs.features import ROBOMIMIC_TASKS
+from lerobot_dinov3.atomic_output import add_output_flags
+from lerobot_dinov3.errors import UserError
+from lerobot_dinov3.features import ROBOMIMIC_TASKS
 
 # Experts succeed >= 95% of the time; this many failures in a row means something is broken.
 MAX_ATTEMPT_FACTOR = 3
@@ -22,8 +23,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--num-demos", type=int, required=True, help="number of successful demos to keep")
     parser.add_argument("--seed", type=int, default=0, help="run seed; the same seed gives the same file (default 0)")
     parser.add_argument("--workers", type=int, default=1, help="parallel worker processes (default 1)")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing --out once the new one is done")
-    parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
+    add_output_flags(parser, "--out")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -1,7 +1,7 @@
 """Delta OSC_POSE action helpers shared by the robosuite experts.
 
 robosuite's OSC_POSE in delta mode scales a 7-d action in [-1, 1] to a goal offset of at most 5 cm and
-0.5 rad per step (robomimic's gains, see envs/robomimic_env.py). A proportional law on the pose error is
+0.5 rad per step (robomimic's gains, see sim/robosuite_env.py). A proportional law on the pose error is
 enough for the scripted tasks: it saturates far from the target (constant 1 m/s-ish speed) and slows down
 near it, which is also how human teleoperation data looks (fast transit, careful final approach).
 Orientation is driven from the eef *site* frame because that is the frame the controller moves.

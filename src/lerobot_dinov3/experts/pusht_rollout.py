@@ -18,9 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lerobot_dinov3.envs.features import PUSHT_MAX_STEPS
 from lerobot_dinov3.envs.pusht_env import PushtDPEnv, dp_initial_state
 from lerobot_dinov3.experts.pusht_expert import PushTExpert
+from lerobot_dinov3.features import PUSHT_MAX_STEPS
 
 MIN_LENGTH = 10  # a start that is already (almost) solved is not a demonstration
 

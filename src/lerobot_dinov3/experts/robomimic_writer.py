@@ -20,40 +20,6 @@ import numpy as np
 VALID_RATIO = 0.1  # robomimic's default val_ratio
 
 
-def env_args_for(task_env_name: str, controller_config: dict, camera_size: int, render_setting: str, seed: int) -> dict:
-    """robomimic's env_args for the env `make_robosuite_env` builds (kept in step with it by a test)."""
-    from lerobot_dinov3.envs.features import ROBOMIMIC_CAMERAS, ROBOMIMIC_FPS
-
-    return {
-        "env_name": task_env_name,
-        "env_type": 1,  # robomimic EnvType.ROBOSUITE_TYPE
-        "type": 1,
-        "env_kwargs": {
-            "robots": ["Panda"],
-            "controller_configs": controller_config,
-            "has_renderer": False,
-            "has_offscreen_renderer": True,
-            "ignore_done": True,
-            "use_object_obs": True,
-            "use_camera_obs": True,
-            "camera_names": list(ROBOMIMIC_CAMERAS),
-            "camera_heights": camera_size,
-            "camera_widths": camera_size,
-            "camera_depths": False,
-            "reward_shaping": False,
-            "control_freq": ROBOMIMIC_FPS,
-            "hard_reset": False,
-        },
-        # Not env kwargs (robosuite would reject them): how the images were made and by what.
-        "lerobot_dinov3": {
-            "generator": "lerobot-dinov3 generate robomimic (scripted expert)",
-            "render_setting": render_setting,
-            "image_convention": "opencv",
-            "seed": int(seed),
-        },
-    }
-
-
 def valid_demos(num_demos: int, seed: int) -> list[int]:
     if num_demos < 2:
         return []

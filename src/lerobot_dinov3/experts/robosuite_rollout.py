@@ -14,12 +14,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lerobot_dinov3.envs.robomimic_env import make_robosuite_env
-from lerobot_dinov3.envs.robosuite_render import ensure_render_setting
 from lerobot_dinov3.experts.can import CanExpert
 from lerobot_dinov3.experts.lift import LiftExpert
 from lerobot_dinov3.experts.seeds import model_seed
 from lerobot_dinov3.experts.square import SquareExpert
+from lerobot_dinov3.features import ROBOMIMIC_IMAGE_SIZE
+from lerobot_dinov3.sim.render import ensure_render_setting
+from lerobot_dinov3.sim.robosuite_env import make_robosuite_env, robomimic_env_args
+from lerobot_dinov3.sim.state import flat_state, set_flat_state
 
 EXPERTS = {"lift": LiftExpert, "can": CanExpert, "square": SquareExpert}
 MAX_STEPS = 400  # the evaluation horizon; an expert slower than that is not a demo worth keeping
@@ -63,7 +65,7 @@ def run_expert(
     states, actions, rewards = [], [], []
     streak = 0
     for _ in range(max_steps):
-        states.append(env.sim.get_state().flatten())
+        states.append(flat_state(env))
         action = expert.act(obs)
         try:
             obs, _, _, _ = env.step(action)
@@ -88,8 +90,7 @@ def render_states(camera_env, states: np.ndarray, render_setting: str = "fast") 
     frames: dict[str, list] = {}
     for state in states:
         camera_env.sim.reset()
-        camera_env.sim.set_state_from_flattened(np.asarray(state, dtype=np.float64))
-        camera_env.sim.forward()
+        set_flat_state(camera_env, state)
         ensure_render_setting(camera_env.sim, render_setting)
         raw = camera_env._get_observations(force_update=True)
         for key in (*CAMERA_KEYS, *LOWDIM_KEYS):
@@ -128,13 +129,7 @@ class RobosuiteWorker:
         return rollout
 
     def env_args(self) -> dict:
-        from lerobot_dinov3.envs.features import ROBOMIMIC_IMAGE_SIZE, ROBOMIMIC_TASKS
-        from lerobot_dinov3.experts.robomimic_writer import env_args_for
-
-        controller = self.env.robots[0].composite_controller_config
-        return env_args_for(
-            ROBOMIMIC_TASKS[self.task], controller, ROBOMIMIC_IMAGE_SIZE, self.render_setting, self.seed
-        )
+        return robomimic_env_args(self.task, ROBOMIMIC_IMAGE_SIZE, self.render_setting, self.seed)
 
     def close(self):
         self.env.close()

@@ -19,19 +19,18 @@ from lerobot.optim import AdamWConfig, OptimizerConfig
 from lerobot.policies.diffusion.configuration_diffusion import DiffusionConfig
 
 from lerobot_dinov3.policy.dinov3_architectures import DINOV3_ARCHITECTURES
+from lerobot_dinov3.policy.encoder_choices import (
+    ENCODER_REGIMES,
+    VISION_ENCODERS,
+    default_pretrained_encoder,
+)
 from lerobot_dinov3.policy.normalization import identity_dims_from_names
 from lerobot_dinov3.policy.precision import PRECISIONS, choose_precision
 
-RESNET_ENCODERS = ("resnet18",)
-VISION_ENCODERS = (*DINOV3_ARCHITECTURES, *RESNET_ENCODERS)
-ENCODER_REGIMES = ("scratch", "frozen", "finetune")
 DINOV3_POOLINGS = ("cls", "spatial_softmax")
 DINOV3_ATTENTIONS = ("auto", "sdpa", "eager")
 DINOV3_CROP_FITS = ("resize", "pad", "truncate")
 NORMALIZATIONS = ("diffusion_policy", "min_max")
-
-# torchvision's ImageNet-1k weights, fetched by torchvision itself (into $TORCH_HOME).
-TORCHVISION_IMAGENET = "torchvision:IMAGENET1K_V1"
 
 
 def _check_choice(field: str, value: str, choices: tuple[str, ...], example: str | None = None) -> None:
@@ -45,12 +44,6 @@ def _invalid(message: str) -> ValueError:
     with "Couldn't instantiate class ...", so the actionable message is also logged where the user sees it."""
     logging.getLogger("lerobot_dinov3").error(message)
     return ValueError(message)
-
-
-def default_pretrained_encoder(vision_encoder: str) -> str:
-    if vision_encoder in DINOV3_ARCHITECTURES:
-        return DINOV3_ARCHITECTURES[vision_encoder]["hub_id"]
-    return TORCHVISION_IMAGENET
 
 
 @OptimizerConfig.register_subclass("adamw_fused")

@@ -11,8 +11,8 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-from lerobot_dinov3.experiments.eval_results import EvalResult, find_eval_results
-from lerobot_dinov3.experiments.stats import format_rate
+from lerobot_dinov3.eval_results import EvalResult, find_eval_results
+from lerobot_dinov3.stats import format_rate
 
 
 def summary_section(config, steps: int | None, dataset: str | None, results: list[EvalResult]) -> str:

@@ -8,7 +8,7 @@ outside [-1, 1]. MIN_MAX with min = -1 and max = 1 is the identity, so those dim
 the stats the normalizer is built from; the stats are saved with the policy's processors, so lerobot-eval
 and `from_pretrained` apply the same normalization without knowing about it.
 
-Which dimensions: the dataset's feature names (written by our converters, see envs/features.py), read when
+Which dimensions: the dataset's feature names (written by our converters, see features.py), read when
 LeRobot's `make_policy` hands the dataset's features to the config.
 """
 
@@ -19,7 +19,7 @@ import logging
 
 import numpy as np
 
-from lerobot_dinov3.envs.features import ACTION_KEY, DP_IDENTITY_NORMALIZED_NAMES, STATE_KEY
+from lerobot_dinov3.features import ACTION_KEY, DP_IDENTITY_NORMALIZED_NAMES, STATE_KEY
 
 logger = logging.getLogger("lerobot_dinov3")
 
