@@ -27,7 +27,7 @@ from lerobot_dinov3.cli import main
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import cells as C
-from lerobot_dinov3.experiments import grid_cli
+from lerobot_dinov3.experiments import grid_cli, grid_plan, grid_runner
 
 TOKEN = "hf_gridsecret_0123456789abcdef"
 
@@ -47,7 +47,7 @@ def grid_args(out: Path, *extra: str) -> argparse.Namespace:
 
 
 def plan_for(tmp_path, dataset, *extra):
-    plan = grid_cli.make_plan(grid_args(tmp_path / "runs", "--tasks", "lift", "--dataset", f"lift={dataset}", *extra))
+    plan = grid_plan.make_plan(grid_args(tmp_path / "runs", "--tasks", "lift", "--dataset", f"lift={dataset}", *extra))
     plan.scripts = {"lerobot-train": "lerobot-train", "lerobot-eval": "lerobot-eval"}
     return plan
 
@@ -70,22 +70,22 @@ def test_commands_follow_the_protocol(tmp_path, lift_dataset):
                     "--pretrained", "resnet18=/weights/r18", "--device", "cpu", "--train-arg=--num_workers=0",
                     "--eval-arg=--env.episode_length=5", "--eval-episodes", "3")  # fmt: skip
     cell = plan.cells[0]
-    train = grid_cli.train_command(plan, cell, None)
+    train = grid_plan.train_command(plan, cell, None)
     assert train[1].startswith("--config_path=") and train[1].endswith("configs/lift_resnet18_frozen.json")
     for flag in (f"--dataset.root={lift_dataset}", f"--output_dir={cell.train_dir}", "--steps=6", "--save_freq=2",
                  "--env.action_space=abs", "--policy.pretrained_encoder=/weights/r18", "--policy.device=cpu",
                  "--num_workers=0"):  # fmt: skip
         assert flag in train
     ckpt = cell.train_dir / "checkpoints" / "000002"
-    resume = grid_cli.train_command(plan, cell, ckpt)
+    resume = grid_plan.train_command(plan, cell, ckpt)
     assert resume[1:3] == ["--resume=true", f"--config_path={ckpt}/pretrained_model/train_config.json"]
     assert "--steps=6" in resume and f"--dataset.root={lift_dataset}" in resume
     assert not any(a.startswith("--policy.") for a in resume)  # the checkpoint's own policy config
-    test = grid_cli.eval_command(plan, cell, ckpt, "test", cell.eval_dir("test", 2))
+    test = grid_plan.eval_command(plan, cell, ckpt, "test", cell.eval_dir("test", 2))
     assert "--seed=100000" in test and "--eval.n_episodes=3" in test
     assert not any(a.startswith("--env.init_states_path") for a in test)
     assert f"--output_dir={cell.dir}/eval/test_step_000002" in test and "--env.episode_length=5" in test
-    train_rows = grid_cli.eval_command(plan, cell, ckpt, "train", cell.eval_dir("train", 2))
+    train_rows = grid_plan.eval_command(plan, cell, ckpt, "train", cell.eval_dir("train", 2))
     assert "--seed=0" in train_rows and f"--env.init_states_path={lift_dataset}" in train_rows
     assert "--eval.n_episodes=2" in train_rows  # 2 stored initial states
     assert f"--policy.path={ckpt}/pretrained_model" in train_rows and "--env.task=lift" in train_rows
@@ -100,16 +100,16 @@ def test_pusht_commands(tmp_path):
     (root / "meta" / "info.json").write_text(json.dumps({"features": features, "total_episodes": 3,
                                                          "total_frames": 60}))  # fmt: skip
     save_init_states(root, {i: np.zeros(5) for i in range(3)})
-    plan = grid_cli.make_plan(grid_args(tmp_path / "runs", "--tasks", "pusht", "--datasets-dir", str(tmp_path),
+    plan = grid_plan.make_plan(grid_args(tmp_path / "runs", "--tasks", "pusht", "--datasets-dir", str(tmp_path),
                                         "--encoders", "dinov3_vits16", "--regimes", "finetune", "--steps", "5"))  # fmt: skip
     plan.scripts = {"lerobot-train": "lerobot-train", "lerobot-eval": "lerobot-eval"}
     cell = plan.cells[0]
     assert plan.datasets["pusht"].root == root.resolve() and plan.episodes[("pusht", "train")] == 3
-    train = grid_cli.train_command(plan, cell, None)
+    train = grid_plan.train_command(plan, cell, None)
     assert train[1].endswith("configs/pusht_dinov3_vits16_finetune.json")
     assert "--policy.pretrained_encoder=facebook/dinov3-vits16-pretrain-lvd1689m" in train
     assert not any(a.startswith("--env.") for a in train)
-    ev = grid_cli.eval_command(
+    ev = grid_plan.eval_command(
         plan, cell, cell.train_dir / "checkpoints" / "000005", "train", cell.eval_dir("train", 5)
     )
     assert "--env.type=pusht_dp" in ev and f"--env.init_states_path={root.resolve()}" in ev
@@ -128,21 +128,21 @@ def test_pusht_commands(tmp_path):
 )
 def test_bad_grid_input(tmp_path, lift_dataset, extra, message):
     with pytest.raises(UserError, match=message):
-        grid_cli.make_plan(grid_args(tmp_path / "runs", "--dataset", f"lift={lift_dataset}", *extra))
+        grid_plan.make_plan(grid_args(tmp_path / "runs", "--dataset", f"lift={lift_dataset}", *extra))
 
 
 def test_dataset_checks(tmp_path, lift_dataset):
     args = grid_args(tmp_path / "runs", "--tasks", "square", "--dataset", f"square={lift_dataset}")
     with pytest.raises(UserError, match="32-value states, but square states have 45"):
-        grid_cli.make_plan(args)
+        grid_plan.make_plan(args)
     bare = make_robomimic_like_dataset(tmp_path / "no_states", episodes=1, frames=10)
     args = grid_args(tmp_path / "runs", "--tasks", "lift", "--datasets-dir", str(tmp_path), "--dataset", f"lift={bare}")
     with pytest.raises(UserError, match="no meta/init_states.npz.*--splits test"):
-        grid_cli.make_plan(args)
-    assert grid_cli.make_plan(grid_args(tmp_path / "r", "--tasks", "lift", "--dataset", f"lift={bare}",
+        grid_plan.make_plan(args)
+    assert grid_plan.make_plan(grid_args(tmp_path / "r", "--tasks", "lift", "--dataset", f"lift={bare}",
                                         "--splits", "test")).datasets["lift"].init_states == 0  # fmt: skip
     with pytest.raises(UserError, match="not a converted LeRobot dataset"):
-        grid_cli.make_plan(grid_args(tmp_path / "runs", "--tasks", "pusht", "--dataset", f"pusht={tmp_path}"))
+        grid_plan.make_plan(grid_args(tmp_path / "runs", "--tasks", "pusht", "--dataset", f"pusht={tmp_path}"))
 
 
 def test_unloadable_weights_are_reported_not_skipped(tmp_path, lift_dataset, capsys):
@@ -385,14 +385,14 @@ def test_finished_evals_are_not_redone(tmp_path, lift_dataset):
     (done / "eval_info.json").write_text("{}")
     interrupted = cell.eval_dir("train", 2)
     (interrupted / "videos").mkdir(parents=True)
-    status, message = grid_cli.eval_cell(plan, cell, grid_cli._Progress(1, enabled=False), dict(os.environ))
+    status, message = grid_runner.eval_cell(plan, cell, grid_runner.Progress(1, enabled=False), dict(os.environ))
     assert (status, message) == ("", "")
     runs = calls.read_text().splitlines()
     assert len(runs) == 3 and not any("test_step_000002" in r for r in runs)  # (test, 2) was finished
     assert (done / "eval_info.json").read_text() == "{}"
     assert not (interrupted / "videos").exists() and (interrupted / "eval_info.json").is_file()
     assert sorted(cell.evals()) == [("test", 2), ("test", 4), ("train", 2), ("train", 4)]
-    grid_cli.eval_cell(plan, cell, grid_cli._Progress(1, enabled=False), dict(os.environ))
+    grid_runner.eval_cell(plan, cell, grid_runner.Progress(1, enabled=False), dict(os.environ))
     assert len(calls.read_text().splitlines()) == 3  # all finished: nothing is run again
 
 
@@ -401,7 +401,7 @@ def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path)
     for step in (2, 4):
         path = fake_checkpoint(cell, step)
         (path / "training_state" / "optimizer_state.safetensors").write_text("x")
-    grid_cli.prune_training_state(cell)
+    grid_runner.prune_training_state(cell)
     first, last = cell.train_dir / "checkpoints" / "000002", cell.train_dir / "checkpoints" / "000004"
     assert sorted(p.name for p in (first / "training_state").iterdir()) == ["training_step.json"]
     assert (last / "training_state" / "optimizer_state.safetensors").is_file()
@@ -415,7 +415,7 @@ def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path)
 def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
     """A checkpoint whose files do not all load (a kill mid-save, a damaged copy) is deleted and the run
     resumes from the one before; with none left it starts over."""
-    from lerobot_dinov3.experiments.grid_cli import resume_point
+    from lerobot_dinov3.experiments.grid_runner import resume_point
 
     _, finished, _ = grid_runs
     cell = C.Cell(tmp_path / "runs", "lift", "resnet18", "scratch")

@@ -46,9 +46,11 @@ def _first_missing_ancestor(path: Path) -> Path | None:
 
 
 @contextlib.contextmanager
-def _sigterm_as_interrupt() -> Iterator[None]:
-    # `kill` (e.g. a job scheduler timing out) would otherwise end the process without unwinding, leaving
-    # the temporary output behind; turning it into KeyboardInterrupt runs the same cleanup as Ctrl-C.
+def sigterm_as_interrupt() -> Iterator[None]:
+    """Inside, SIGTERM raises KeyboardInterrupt. `kill` (e.g. a job scheduler timing out) would otherwise end
+    the process without unwinding, leaving temporary output or a running child behind; as an interrupt it
+    runs the same cleanup as Ctrl-C."""
+
     def handler(signum, frame):
         raise KeyboardInterrupt
 
@@ -107,7 +109,7 @@ def atomic_output(target: str | Path, overwrite: bool = False) -> Iterator[Path]
     lock = os.open(work / BUILD_LOCK, os.O_RDWR | os.O_CREAT, 0o644)
     fcntl.flock(lock, fcntl.LOCK_EX)
     try:
-        with _sigterm_as_interrupt():
+        with sigterm_as_interrupt():
             yield work / target.name
             if target.exists():
                 # Move the old one aside first so the target name is never empty for long, then drop it.

@@ -8,7 +8,7 @@ Preemption and time limits go through submitit's checkpointing hook. SLURM (or s
 controller) sends SIGUSR2 `--signal-delay-s` before the limit, or on preemption; submitit calls
 `CellJob.checkpoint`, which records the interruption in the cell's status and hands back a fresh
 `CellJob` for the same cell; submitit requeues it and exits, which terminates the running lerobot-train.
-The requeued job resumes from the cell's last complete checkpoint (grid_cli.resume_point) and skips
+The requeued job resumes from the cell's last complete checkpoint (grid_runner.resume_point) and skips
 finished evaluations, so nothing is lost beyond the steps since the last checkpoint.
 
 `slurm` submits and returns (`--wait` to wait); `submitit-local` runs the jobs as concurrent processes on
@@ -26,7 +26,7 @@ from pathlib import Path
 
 from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import cells as C
-from lerobot_dinov3.experiments.cell_lock import CellLock, describe_holder, holder
+from lerobot_dinov3.experiments.cell_lock import describe_holder, holder
 
 LAUNCHERS = ("local", "slurm", "submitit-local")
 JOBS_FILE = "jobs.json"
@@ -134,7 +134,8 @@ class CellJob:
     def __call__(self) -> str:
         import submitit
 
-        from lerobot_dinov3.experiments.grid_cli import find_scripts, make_plan, run_locked_cell
+        from lerobot_dinov3.experiments.grid_plan import find_scripts, make_plan
+        from lerobot_dinov3.experiments.grid_runner import run_locked_cell
 
         plan = make_plan(self.args)
         plan.scripts = find_scripts(self.args)
@@ -149,7 +150,7 @@ class CellJob:
         """Preempted or at the time limit: note it, and requeue the same cell (it resumes from disk)."""
         import submitit
 
-        from lerobot_dinov3.experiments.grid_cli import make_plan
+        from lerobot_dinov3.experiments.grid_plan import make_plan
 
         cell = next(c for c in make_plan(self.args).cells if c.name == self.cell_name)
         if not cell.is_done():
@@ -251,10 +252,3 @@ def sbatch_script(plan, args) -> str:
 
 def job_name(cell: C.Cell) -> str:
     return f"lerobot-dinov3:{cell.name}"
-
-
-def cell_lock(cell: C.Cell, launcher: str, job_id: str | None = None) -> CellLock:
-    owner = {"launcher": launcher}
-    if job_id:
-        owner["job_id"] = str(job_id)
-    return CellLock(cell.dir, **owner)

@@ -1,0 +1,276 @@
+"""The grid as a plan: which cells, how many steps, which checkpoints are evaluated, and the exact
+lerobot-train / lerobot-eval command lines. Nothing here starts a process or writes a file; the runner
+(grid_runner.py) executes a plan, on this machine or as cluster jobs (grid_jobs.py).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lerobot_dinov3.errors import UserError
+from lerobot_dinov3.experiments import cells as C
+from lerobot_dinov3.experiments import study
+
+
+def _comma_list(value: str, valid, what: str) -> list[str]:
+    items = [v.strip() for v in value.split(",") if v.strip()]
+    unknown = [v for v in items if v not in valid]
+    if not items or unknown:
+        raise UserError(f"unknown {what} {', '.join(unknown) or repr(value)}; valid: {', '.join(valid)}")
+    return list(dict.fromkeys(items))
+
+
+def _pairs(values: list[str], valid, what: str) -> dict[str, str]:
+    out = {}
+    for value in values:
+        key, sep, rest = value.partition("=")
+        if not sep or not rest:
+            raise UserError(f"--{what} expects KEY=VALUE, got {value!r}")
+        if key not in valid:
+            raise UserError(f"--{what} {value!r}: unknown {key!r}; valid: {', '.join(valid)}")
+        out[key] = rest
+    return out
+
+
+@dataclass
+class DatasetInfo:
+    task: str
+    root: Path
+    episodes: int
+    frames: int
+    action_space: str | None  # robomimic: delta/abs from the action dimension
+    init_states: int  # stored initial states (0 if none)
+
+    @property
+    def repo_id(self) -> str:
+        return f"local/{self.root.name}"
+
+
+# Flattened MuJoCo state sizes (time, qpos, qvel) per robomimic task, and Push-T's 5-d state: a dataset
+# given for the wrong task is caught here instead of in the simulator hours later.
+_STATE_SIZES = {"lift": 32, "can": 71, "square": 45, "pusht": 5}
+
+
+def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInfo:
+    from lerobot_dinov3 import features as F
+
+    info_path = root / "meta" / "info.json"
+    if not info_path.is_file():
+        raise UserError(f"{task}: {root} is not a converted LeRobot dataset (no meta/info.json); "
+                        f"convert one with `lerobot-dinov3 convert`")  # fmt: skip
+    info = json.loads(info_path.read_text())
+    features = info.get("features", {})
+    spec = study.TASKS[task]
+    images = [F.PUSHT_IMAGE_KEY] if spec.env_type == "pusht_dp" else list(F.ROBOMIMIC_CAMERAS.values())
+    missing = [k for k in images if k not in features]
+    if missing:
+        raise UserError(f"{task}: dataset {root} lacks {', '.join(missing)}; is it a {task} dataset?")
+    action_space = None
+    action_dim = int(features.get(F.ACTION_KEY, {}).get("shape", [0])[0])
+    if spec.env_type == "robomimic":
+        by_dim = {d: name for name, d in F.ROBOMIMIC_ACTION_DIMS.items()}
+        if action_dim not in by_dim:
+            raise UserError(f"{task}: dataset {root} has {action_dim}-d actions; expected 7 (delta) or 10 (abs)")
+        action_space = by_dim[action_dim]
+    n_states = 0
+    states_path = root / "meta" / "init_states.npz"
+    if states_path.is_file():
+        from lerobot_dinov3.envs.init_states import load_init_states
+
+        _, states = load_init_states(states_path)
+        n_states = len(states)
+        if states[0].shape[0] != _STATE_SIZES[task]:
+            raise UserError(f"{task}: {states_path} holds {states[0].shape[0]}-value states, but {task} states "
+                            f"have {_STATE_SIZES[task]}; is it a {task} dataset?")  # fmt: skip
+    elif need_init_states:
+        raise UserError(f"{task}: {root} has no meta/init_states.npz, needed for the train rows (rollouts from "
+                        "the dataset's initial states); re-convert it with `lerobot-dinov3 convert`, or pass "
+                        "--splits test")  # fmt: skip
+    return DatasetInfo(task, root, int(info["total_episodes"]), int(info["total_frames"]), action_space, n_states)
+
+
+@dataclass
+class Plan:
+    runs_dir: Path
+    cells: list[C.Cell]
+    datasets: dict[str, DatasetInfo]
+    steps: dict[str, int]
+    save_every: dict[str, int]
+    eval_steps: dict[str, list[int]]
+    splits: list[str]
+    episodes: dict[tuple[str, str], int]  # (task, split) -> rollouts per checkpoint
+    pretrained: dict[str, str]
+    args: object
+    config_dir: Path
+    scripts: dict[str, str] = field(default_factory=dict)
+
+
+def _script(name: str) -> str:
+    beside = Path(sys.executable).parent / name
+    if beside.exists():
+        return str(beside)
+    found = shutil.which(name)
+    if not found:
+        raise UserError(f"{name} not found; install LeRobot 0.6.1 in this environment")
+    return found
+
+
+def find_scripts(args) -> dict[str, str]:
+    names = ("lerobot-train", "lerobot-eval") + (("accelerate",) if args.processes > 1 else ())
+    return {name: _script(name) for name in names}
+
+
+def make_plan(args) -> Plan:
+    from lerobot_dinov3.experiments.write_configs import CONFIG_DIR
+
+    if args.out is None:
+        raise UserError("--out RUNS_DIR is required (or --status RUNS_DIR to see where a grid stands)")
+    if args.processes < 1:
+        raise UserError(f"--processes must be positive, got {args.processes}")
+
+    tasks = _comma_list(args.tasks, list(study.TASKS), "task")
+    encoders = _comma_list(args.encoders, study.ENCODERS, "encoder")
+    regimes = _comma_list(args.regimes, study.REGIMES, "regime")
+    splits = _comma_list(args.splits, study.SPLITS, "split")
+    pretrained = {**study.PRETRAINED_SOURCES, **_pairs(args.pretrained, study.ENCODERS, "pretrained")}
+    for name, value in (("steps", args.steps), ("epochs", args.epochs), ("save-every", args.save_every),
+                        ("eval-every", args.eval_every), ("eval-episodes", args.eval_episodes),
+                        ("train-episodes", args.train_episodes), ("batch-size", args.batch_size)):  # fmt: skip
+        if value is not None and value <= 0:
+            raise UserError(f"--{name} must be positive, got {value}")
+    if args.eval_batch_size < 0:
+        raise UserError(f"--eval-batch-size must be >= 0, got {args.eval_batch_size}")
+
+    given = _pairs(args.dataset, list(study.TASKS), "dataset")
+    roots: dict[str, Path] = {t: Path(r).expanduser() for t, r in given.items() if t in tasks}
+    for task in tasks:
+        if task not in roots and args.datasets_dir is not None and (args.datasets_dir / task).is_dir():
+            roots[task] = args.datasets_dir / task
+    missing = [t for t in tasks if t not in roots]
+    if missing:
+        where = f" (looked for {', '.join(str(args.datasets_dir / t) for t in missing)})" if args.datasets_dir else ""
+        raise UserError(f"no dataset for {', '.join(missing)}{where}; pass --dataset TASK=ROOT or --datasets-dir DIR")
+    datasets = {t: inspect_dataset(t, roots[t].resolve(), "train" in splits) for t in tasks}
+
+    steps, save_every, eval_steps, episodes = {}, {}, {}, {}
+    for task in tasks:
+        ds = datasets[task]
+        n = args.steps or study.steps_for_epochs(args.epochs or study.EPOCHS, ds.episodes, ds.frames, args.batch_size)
+        save = args.save_every or max(1, math.ceil(n * study.CHECKPOINT_EVERY_EPOCHS / study.EPOCHS))
+        every = args.eval_every or save
+        if every % save:
+            raise UserError(f"--eval-every ({every}) must be a multiple of --save-every ({save}): only saved "
+                            "checkpoints can be evaluated")  # fmt: skip
+        steps[task], save_every[task] = n, save
+        eval_steps[task] = sorted({s for s in range(every, n + 1, every)} | {n})
+        episodes[(task, "test")] = args.eval_episodes
+        # One rollout per stored initial state at most: more would repeat the same starts.
+        wanted = args.train_episodes or args.eval_episodes
+        episodes[(task, "train")] = min(wanted, ds.init_states) if ds.init_states else wanted
+
+    config_dir = (args.config_dir or CONFIG_DIR).resolve()
+    for task in tasks:
+        for encoder in encoders:
+            for regime in regimes:
+                path = config_dir / study.config_name(task, encoder, regime)
+                if not path.is_file():
+                    raise UserError(f"config {path} not found")
+    runs_dir = args.out.resolve()
+    cells = [C.Cell(runs_dir, t, e, r) for t in tasks for e in encoders for r in regimes]
+    return Plan(runs_dir, cells, datasets, steps, save_every, eval_steps, splits, episodes, pretrained, args,
+                config_dir)  # fmt: skip
+
+
+def launcher_prefix(plan: Plan) -> list[str]:
+    """lerobot-train itself, or `accelerate launch` of it on --processes N processes (LeRobot's multi-GPU way;
+    its torchrun launcher also starts N CPU processes over gloo where there is no GPU). Each launch gets a free
+    rendezvous port: two cells on one machine (submitit-local, or two SLURM jobs sharing a node) would both
+    take torchrun's default 29500, and the second would fail with EADDRINUSE."""
+    processes = plan.args.processes
+    if processes == 1:
+        return [plan.scripts["lerobot-train"]]
+    return [plan.scripts["accelerate"], "launch", "--multi_gpu", f"--num_processes={processes}", "--num_machines=1",
+            f"--main_process_port={_free_port()}", "--mixed_precision=no", "--dynamo_backend=no",
+            plan.scripts["lerobot-train"]]  # fmt: skip
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def train_command(plan: Plan, cell: C.Cell, resume_from: Path | None) -> list[str]:
+    ds = plan.datasets[cell.task]
+    cmd = launcher_prefix(plan)
+    if resume_from is not None:
+        # Everything else (policy, batch, extra flags) comes back from the checkpoint's own config; paths
+        # are passed again in case RUNS_DIR or the dataset moved since, and the budget in case it grew.
+        return cmd + ["--resume=true", f"--config_path={resume_from / 'pretrained_model' / 'train_config.json'}",
+                      f"--output_dir={cell.train_dir}", f"--dataset.root={ds.root}",
+                      f"--steps={plan.steps[cell.task]}", f"--save_freq={plan.save_every[cell.task]}"]  # fmt: skip
+    cmd += [
+        f"--config_path={plan.config_dir / study.config_name(cell.task, cell.encoder, cell.regime)}",
+        f"--dataset.root={ds.root}",
+        f"--dataset.repo_id={ds.repo_id}",
+        f"--output_dir={cell.train_dir}",
+        f"--job_name={cell.task}_{cell.encoder}_{cell.regime}",
+        f"--steps={plan.steps[cell.task]}",
+        f"--save_freq={plan.save_every[cell.task]}",
+        f"--batch_size={plan.args.batch_size}",
+    ]
+    if ds.action_space is not None:
+        cmd.append(f"--env.action_space={ds.action_space}")
+    if cell.regime != "scratch":
+        cmd.append(f"--policy.pretrained_encoder={plan.pretrained[cell.encoder]}")
+    if plan.args.device:
+        cmd.append(f"--policy.device={plan.args.device}")
+    return cmd + list(plan.args.train_arg)
+
+
+def eval_command(plan: Plan, cell: C.Cell, checkpoint: Path, split: str, out: Path) -> list[str]:
+    ds = plan.datasets[cell.task]
+    spec = study.TASKS[cell.task]
+    cmd = [
+        plan.scripts["lerobot-eval"],
+        f"--policy.path={checkpoint / 'pretrained_model'}",
+        f"--env.type={spec.env_type}",
+    ]
+    if spec.env_task is not None:
+        cmd.append(f"--env.task={spec.env_task}")
+    if ds.action_space is not None:
+        cmd.append(f"--env.action_space={ds.action_space}")
+    if split == "test":
+        cmd.append(f"--seed={study.TEST_START_SEED}")
+    else:
+        cmd += [f"--seed={study.TRAIN_START_SEED}", f"--env.init_states_path={ds.root}"]
+    n = plan.episodes[(cell.task, split)]
+    cmd += [f"--eval.n_episodes={n}", f"--output_dir={out}"]
+    if plan.args.eval_batch_size:
+        cmd.append(f"--eval.batch_size={min(plan.args.eval_batch_size, n)}")
+    if plan.args.device:
+        cmd.append(f"--policy.device={plan.args.device}")
+    return cmd + list(plan.args.eval_arg)
+
+
+def print_plan(plan: Plan) -> None:
+    import shlex
+
+    for task, ds in plan.datasets.items():
+        print(f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_space or '-'}, "
+              f"{ds.init_states} initial states) -> {plan.steps[task]} steps, checkpoints every "
+              f"{plan.save_every[task]}, evaluated at {plan.eval_steps[task]}")  # fmt: skip
+    for cell in plan.cells:
+        state = "done, skipped" if cell.is_done() else cell.status()["status"]
+        print(f"{cell.name}: {state}")
+    first = plan.cells[0]
+    print("$ " + shlex.join(train_command(plan, first, None)))
+    print("$ " + shlex.join(eval_command(plan, first, first.train_dir / "checkpoints" / "<step>", "test",
+                                         first.eval_dir("test", plan.steps[first.task]))))  # fmt: skip

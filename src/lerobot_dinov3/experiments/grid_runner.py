@@ -1,0 +1,228 @@
+"""Running a grid plan's cells: training to the final step (resuming from the last good checkpoint),
+evaluating every planned checkpoint, recording each cell's outcome, and the manifest of what was asked.
+
+Every step is one of LeRobot's console scripts, run by `logged_run.run_logged` with its output in the
+cell's logs; a cell is only ever run by the holder of its lock (cell_lock.py).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import time
+from pathlib import Path
+
+from lerobot_dinov3.experiments import cells as C
+from lerobot_dinov3.experiments.grid_plan import Plan, eval_command, train_command
+
+_STEP = re.compile(r"\bstep:(\d+)\b")
+BUSY = "busy"
+
+
+def subprocess_environment() -> dict[str, str]:
+    env = dict(os.environ)
+    env.setdefault("TOKENIZERS_PARALLELISM", "false")
+    env["PYTHONUNBUFFERED"] = "1"  # lines reach the cell log as they are printed
+    return env
+
+
+class Progress:
+    def __init__(self, total: int, enabled: bool):
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc="grid", unit="cell", dynamic_ncols=True)
+
+    def note(self, text: str) -> None:
+        if self.bar is not None:
+            self.bar.set_postfix_str(text, refresh=True)
+
+    def write(self, text: str) -> None:
+        if self.bar is not None:
+            self.bar.write(text)
+        else:
+            print(text, flush=True)
+
+    def advance(self) -> None:
+        if self.bar is not None:
+            self.bar.update(1)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def _first_error_line(log: Path, markers: tuple[str, ...] = ("Error", "error:")) -> str:
+    from lerobot_dinov3.experiments.logged_run import log_tail
+
+    lines = [ln.strip() for ln in log_tail(log, 200).splitlines() if ln.strip() and not ln.startswith("=====")]
+    hits = [ln for ln in lines if any(m in ln for m in markers)]
+    return (hits[-1] if hits else (lines[-1] if lines else ""))[:500]
+
+
+def resume_point(cell: C.Cell, say) -> Path | None:
+    """The newest complete checkpoint whose files all load. A newer one that does not (torn by a kill
+    mid-save, or damaged since) is deleted and `checkpoints/last` pointed at the one before, which the
+    resumed run then continues from."""
+    from lerobot_dinov3.experiments.checkpoint_check import checkpoint_problem
+
+    checkpoints = cell.checkpoints()
+    while checkpoints:
+        step = max(checkpoints)
+        problem = checkpoint_problem(checkpoints[step])
+        if problem is None:
+            return checkpoints[step]
+        say(f"{cell.name}: checkpoint {step} is damaged ({problem}); resuming from the one before")
+        shutil.rmtree(checkpoints.pop(step))
+        last = cell.train_dir / "checkpoints" / "last"
+        last.unlink()
+        if checkpoints:
+            last.symlink_to(checkpoints[max(checkpoints)].name)
+    return None
+
+
+def train_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> tuple[str, str]:
+    """Bring the cell's training to its final step. Returns (status, message); status '' means trained."""
+    from lerobot_dinov3.experiments.logged_run import log_tail, run_logged
+    from lerobot_dinov3.experiments.weights import weights_failure
+
+    final = plan.steps[cell.task]
+    checkpoints = cell.checkpoints()
+    if checkpoints and max(checkpoints) >= final:
+        return "", ""
+    log = cell.logs_dir / "train.log"
+    resume_from = resume_point(cell, progress.write)
+    if resume_from is None and cell.train_dir.exists():
+        shutil.rmtree(cell.train_dir)  # killed before its first checkpoint: lerobot-train wants a fresh dir
+    for partial in cell.partial_checkpoints():
+        shutil.rmtree(partial)  # half-written by a killed run; lerobot-train writes it again
+    cmd = train_command(plan, cell, resume_from)
+    if resume_from is not None:
+        with log.open("a") as f:
+            f.write(f"\n===== grid: resuming from checkpoint {resume_from.name} (step {int(resume_from.name)})\n")
+        progress.write(f"{cell.name}: resuming training from step {int(resume_from.name)}")
+    cell.set_status(C.RUNNING, f"training to step {final}")
+
+    def on_line(line: str) -> None:
+        match = _STEP.search(line)
+        if match:
+            progress.note(f"{cell.name} train {match[1]}/{final}")
+
+    progress.note(f"{cell.name} train")
+    code = run_logged(cmd, log, env, on_line)
+    if code != 0:
+        problem = weights_failure(log_tail(log, 200).splitlines())
+        if problem is not None:
+            return C.WEIGHTS_UNAVAILABLE, problem
+        return C.FAILED, f"lerobot-train exited with {code} ({_first_error_line(log)}); see {log}"
+    checkpoints = cell.checkpoints()
+    if not checkpoints or max(checkpoints) < final:
+        return C.FAILED, f"lerobot-train finished without a step-{final} checkpoint; see {log}"
+    return "", ""
+
+
+def eval_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> tuple[str, str]:
+    from lerobot_dinov3.experiments.logged_run import run_logged
+
+    checkpoints = cell.checkpoints()
+    for step in plan.eval_steps[cell.task]:
+        if step not in checkpoints:
+            return C.FAILED, f"checkpoint {step} is missing; cannot evaluate it"
+        for split in plan.splits:
+            out = cell.eval_dir(split, step)
+            if (out / "eval_info.json").is_file():
+                continue  # finished before: not redone
+            if out.exists():
+                shutil.rmtree(out)  # an evaluation that was interrupted
+            log = cell.logs_dir / f"eval_{split}_step_{step:06d}.log"
+            cell.set_status(C.RUNNING, f"evaluating {split} rows at step {step}")
+            progress.note(f"{cell.name} eval {split} @{step}")
+            code = run_logged(eval_command(plan, cell, checkpoints[step], split, out), log, env)
+            if code != 0 or not (out / "eval_info.json").is_file():
+                return (
+                    C.FAILED,
+                    f"lerobot-eval ({split}, step {step}) exited with {code} ({_first_error_line(log)}); see {log}",
+                )
+    return "", ""
+
+
+def prune_training_state(cell: C.Cell) -> None:
+    """Keep each non-final checkpoint's policy (evaluated, pushable) and its training_step.json; drop the
+    rest of training_state/, which only a resume reads, and a resume only ever starts from the latest."""
+    checkpoints = cell.checkpoints()
+    for step, path in checkpoints.items():
+        if step == max(checkpoints):
+            continue
+        for file in (path / "training_state").iterdir():
+            if file.name != "training_step.json":
+                file.unlink()
+
+
+def run_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> str:
+    from lerobot_dinov3.experiments.weights import pretrained_weights_problem
+
+    if cell.is_done():
+        done_steps = cell.status().get("steps")
+        if done_steps is not None and done_steps != plan.steps[cell.task]:
+            progress.write(f"{cell.name}: finished earlier with {done_steps} steps (asked: {plan.steps[cell.task]}); "
+                           f"delete {cell.dir} to run it again")  # fmt: skip
+        return "skipped"
+    cell.dir.mkdir(parents=True, exist_ok=True)
+    source = plan.pretrained[cell.encoder] if cell.regime != "scratch" else None
+    if source is not None and not cell.checkpoints():
+        progress.note(f"{cell.name} checking weights")
+        problem = pretrained_weights_problem(cell.encoder, source)
+        if problem:
+            cell.set_status(C.WEIGHTS_UNAVAILABLE, problem, source=source)
+            return C.WEIGHTS_UNAVAILABLE
+    status, message = train_cell(plan, cell, progress, env)
+    if not status:
+        status, message = eval_cell(plan, cell, progress, env)
+    if status:
+        cell.set_status(status, message, **({"source": source} if source else {}))
+        return status
+    if plan.args.prune_training_state:
+        prune_training_state(cell)
+    ds = plan.datasets[cell.task]
+    cell.mark_done(
+        steps=plan.steps[cell.task], eval_steps=plan.eval_steps[cell.task], splits=plan.splits,
+        episodes={s: plan.episodes[(cell.task, s)] for s in plan.splits}, dataset=str(ds.root),
+        dataset_episodes=ds.episodes, action_space=ds.action_space, pretrained=source,
+    )  # fmt: skip
+    return C.DONE
+
+
+def run_locked_cell(
+    plan: Plan, cell: C.Cell, launcher: str = "local", job_id: str | None = None, progress: Progress | None = None
+) -> str:
+    """`run_cell` as the cell's only runner; 'busy' (and nothing touched) if another process runs it."""
+    from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock
+
+    progress = progress or Progress(1, enabled=False)
+    try:
+        owner = {"launcher": launcher, **({"job_id": str(job_id)} if job_id else {})}
+        with CellLock(cell.dir, **owner):
+            return run_cell(plan, cell, progress, subprocess_environment())
+    except CellBusy as busy:
+        progress.write(f"{cell.name}: skipped: {busy}")
+        return BUSY
+
+
+def write_manifest(plan: Plan) -> None:
+    """Record what was asked, merged with earlier calls, so the report can show cells not run yet."""
+    manifest = C.read_manifest(plan.runs_dir)
+    cells = {tuple(c) for c in manifest.get("cells", [])} | {(c.task, c.encoder, c.regime) for c in plan.cells}
+    runs = manifest.get("runs", [])
+    runs.append({
+        "time": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "cells": [c.name for c in plan.cells],
+        "steps": plan.steps, "eval_steps": plan.eval_steps, "splits": plan.splits,
+        "episodes": {f"{t}/{s}": n for (t, s), n in plan.episodes.items()},
+        "batch_size": plan.args.batch_size, "device": plan.args.device,
+        "datasets": {t: str(d.root) for t, d in plan.datasets.items()},
+        "pretrained": plan.pretrained,
+    })  # fmt: skip
+    C.write_json_atomic(plan.runs_dir / C.GRID_MANIFEST, {"cells": sorted(cells), "runs": runs})
