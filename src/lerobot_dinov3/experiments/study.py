@@ -25,8 +25,6 @@ SPLITS = ("train", "test")
 # --env.init_states_path (episode seeded s starts from stored state s % n_states).
 TEST_START_SEED = 100_000
 TRAIN_START_SEED = 0
-PAPER_TEST_ROLLOUTS = 10  # the appendix's env_runner n_test (Table I rests on these)
-PAPER_TRAIN_ROLLOUTS = 6  # n_train
 
 
 @dataclass(frozen=True)
