@@ -7,7 +7,7 @@ creates its own simulator there.
 
 Each sub-env is wrapped in LeRobot's `FreezeAfterEpisodeEnd`: once a sub-env's episode ends it replays the
 terminal transition instead of auto-resetting into a discarded episode while its batch-mates finish, which
-for the robosuite tasks saves ~50 ms of physics + rendering per idle step. Autoreset mode is NEXT_STEP, as
+for the robosuite tasks saves the physics and rendering of every idle step. Autoreset mode is NEXT_STEP, as
 in LeRobot's LIBERO/MetaWorld envs; `is_success` then arrives in `info` on the terminal step.
 """
 
@@ -35,7 +35,7 @@ def build_vector_env(
     and no GL context ever exists in the parent.
 
     `preload`: modules the forkserver server imports once before forking workers (only honoured if it
-    has not started yet). Every worker otherwise re-imports torch, LeRobot and the simulator (~5-8 s of
+    has not started yet). Every worker otherwise re-imports torch, LeRobot and the simulator (seconds of
     CPU each on a 2-core machine, and a 3-task robomimic eval starts 3 x batch_size workers). Importing is
     safe there: no simulator or GL context is created at import time.
     """

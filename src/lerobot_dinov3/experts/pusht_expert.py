@@ -1,7 +1,7 @@
 """Push-T expert: choose each push by simulating candidate pushes in a private copy of the physics.
 
 Push-T has no floor friction model to speak of (space damping 0, i.e. bodies keep no velocity between
-steps), so pushing is quasi-static and the pymunk sim is cheap (~0.3 ms per 10 Hz step). Instead of an
+steps), so pushing is quasi-static and the pymunk sim is cheap enough to try many pushes per step. Instead of an
 analytic pushing model, every decision:
 1. samples contact points on the T's outline and pushes along their inward normal; a cheap quasi-static
    score (does this push move the block and turn it the way the pose error asks?) keeps a few of them;

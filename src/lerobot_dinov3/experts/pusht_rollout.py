@@ -1,6 +1,6 @@
 """Run the Push-T expert in the evaluation env and record one episode in Diffusion Policy's columns.
 
-Push-T renders its 96x96 frame in ~3 ms, less than one planning step of the expert, so unlike the
+Push-T renders its 96x96 frame in less time than one planning step of the expert takes, so unlike the
 robosuite tasks the images are simply recorded online from `PushtDPEnv` (the evaluation env itself).
 
 Per frame t (the observation *before* action t, as in DP's replay buffer):

@@ -1,6 +1,6 @@
 """Run a robosuite expert without cameras, then re-render the states of the episodes worth keeping.
 
-Rendering two 84x84 cameras costs 4-6x a physics step on a CPU, and some attempts fail and are thrown
+Rendering two 84x84 cameras costs several physics steps' worth on a CPU, and some attempts fail and are thrown
 away, so (as robomimic does for its own datasets) the expert acts in a camera-less sim and only the
 successful episodes' states are rendered afterwards, in a second sim built by `make_robosuite_env` with
 the evaluation render setting: set the stored state, forward, read robosuite's observables. That is

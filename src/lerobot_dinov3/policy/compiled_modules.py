@@ -12,8 +12,8 @@ not carry a module's compiled forward.
 A frozen backbone (`encoder_regime=frozen`) is also compiled with inductor's `freezing` (its calls run
 under `frozen_weights_compilation`): its weights are folded into the graph as constants, so oneDNN gets
 them once, pre-packed (and cast to bf16 under autocast), instead of re-reading and converting them at
-every call: the compiled bf16 DINOv3-S forward takes 373 ms against 629 ms eager, 55% of the matmul
-peak (benchmarks/results/encoder_flops_frozen.txt; compiled without freezing: 51%, encoder_flops.txt). That is only right because those weights never change after
+every call (`benchmarks/encoder_flops.py --frozen-compile` times it against eager and plain compiling).
+That is only right because those weights never change after
 the first call: a frozen backbone always runs without gradients and is never optimised or averaged.
 Finetuned and scratch backbones and the U-Net change every step (and the EMA copy between evaluations),
 so they are compiled without it.

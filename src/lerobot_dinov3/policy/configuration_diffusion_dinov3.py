@@ -50,7 +50,8 @@ def _invalid(message: str) -> ValueError:
 @dataclass
 class FusedAdamWConfig(AdamWConfig):
     """AdamW through PyTorch's fused kernel: one pass over all parameters instead of a Python loop per tensor
-    (measured ~5x faster optimizer step on CPU). Same update rule and hyper-parameters as `adamw`."""
+    (much faster than the per-tensor loop on CPU; benchmarks/train_step.py times it). Same update rule and
+    hyper-parameters as `adamw`."""
 
     fused: bool = True
 
@@ -84,8 +85,8 @@ class DiffusionDinov3Config(DiffusionConfig):
             `spatial_softmax` (patch-token grid -> SpatialSoftmax -> Linear, mirroring the ResNet head).
         dinov3_attention: ViT only; the attention kernel. `sdpa` is PyTorch's fused scaled_dot_product_attention,
             `eager` transformers' matmul + softmax. `auto` picks `eager` when the ViT is trained on a CPU under bf16,
-            where SDPA's CPU backward is slow on the ~21-token sequences of 76 px crops (finetune step 5.24 s with
-            SDPA vs 4.12 s, benchmarks/results/train_step.txt), and `sdpa` otherwise. Same attention either way.
+            where SDPA's CPU backward is slow on the ~21-token sequences of 76 px crops (benchmarks/train_step.py
+            times the finetune step with both), and `sdpa` otherwise. Same attention either way.
         frozen_feature_cache: with `frozen`, compute the backbone once per dataset frame and crop position and
             reuse it on later steps (see policy/feature_cache.py: a bank of `frozen_cache_crops` crops per frame
             replaces a fresh random crop every step). Evaluation always runs the encoder live.
@@ -111,15 +112,15 @@ class DiffusionDinov3Config(DiffusionConfig):
         encoder_architecture: filled in automatically with the pretrained checkpoint's architecture (JSON), so a
             saved policy is rebuilt without contacting the Hub.
         compile_model (LeRobot's field, wider here): torch.compile the camera backbones as well as the U-Net, in
-            `compile_mode` (see policy/compiled_modules.py). It pays in long runs: the DINOv3-S finetune step
-            under bf16 drops 3.64 -> 2.74 s after a 174 s first step (benchmarks/results/train_step.txt).
+            `compile_mode` (see policy/compiled_modules.py). It pays in long runs: the first step pays for
+            compiling, later DINOv3-S finetune steps under bf16 are faster (benchmarks/train_step.py times both).
         optimizer_fused: use PyTorch's fused AdamW kernel (`--optimizer.type=adamw_fused`); false gives
             LeRobot's plain `adamw`.
         noise_draws_per_observation: training only; how many (noise, timestep) pairs the diffusion loss draws
             for each encoded observation (each window's action chunk is noised that many times, and all of
             them are denoised against the same conditioning). The camera encoders run once per window, so the
             extra draws cost only the U-Net: for ResNet-18 scratch at batch 32 the U-Net's forward+backward is
-            about a tenth of the step (benchmarks/results/noise_draws.txt). 1 is Diffusion Policy's estimator;
+            a small share of the step (benchmarks/noise_draws.py times both). 1 is Diffusion Policy's estimator;
             more draws estimate the same loss with less variance. Inference is unchanged.
         use_ema: keep an exponential moving average of the weights (Diffusion Policy's schedule); the EMA weights
             are the ones used for inference in eval mode, evaluated by lerobot-eval and saved with the policy.

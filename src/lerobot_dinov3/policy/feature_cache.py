@@ -1,7 +1,8 @@
 """Frozen-encoder feature cache: a frozen backbone sees each dataset frame once, not once per step.
 
 With `encoder_regime=frozen` the backbone is a fixed function, so its output for a given frame and crop
-never changes; recomputing it every step is most of a frozen training step (66-80% measured). The cache
+never changes; recomputing it every step is most of a frozen training step (benchmarks/train_step.py times the step
+with and without the cache). The cache
 stores, per camera and per dataset frame, the backbone output for `crops` crop positions: the centre crop
 plus `crops - 1` random offsets drawn when the frame is first seen. A training sample then uses one of
 the frame's cached crops at random. So the augmentation is a fixed bank of crops per frame instead of a

@@ -207,7 +207,7 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
         if config is None:
             config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **hub_kwargs)
         if config.is_vit and "dinov3_crop_fit" not in _saved_config(pretrained_name_or_path, hub_kwargs):
-            # Saved before the crop was fitted to the patch grid: the ViT was trained on truncated crops.
+            # A saved config without `dinov3_crop_fit` belongs to a ViT trained on truncated crops.
             config.dinov3_crop_fit = "truncate"
         kwargs.setdefault("load_encoder_weights", False)
         return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)

@@ -2,8 +2,8 @@
 
 bf16 autocast pays only where the hardware has native bf16 arithmetic: a CUDA GPU that supports it, or a
 CPU whose oneDNN gets native bf16 instructions (AMX tiles or AVX512-BF16). Everywhere else oneDNN
-emulates bf16, and emulated it is not a little slower than fp32 but an order of magnitude or more (the
-README's "Performance on a CPU" and benchmarks/results/precision_auto.txt have the measurements).
+emulates bf16, and emulated it is not a little slower than fp32 but an order of magnitude or more
+(benchmarks/README.md and benchmarks/results/precision_auto.txt have the measurements).
 
 `precision=auto` (the default) therefore means:
 - CUDA with bf16 support: bf16 autocast;

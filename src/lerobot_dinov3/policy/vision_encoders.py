@@ -144,7 +144,8 @@ class Resnet18Features(nn.Module):
         if self.channels_last and _bf16_active(x):
             # oneDNN's bf16 (AMX) convolutions are fastest on NHWC inputs (benchmarks/encoder_flops.py). The
             # weights keep the default layout: safetensors saves only contiguous tensors, and oneDNN reorders
-            # them internally either way. In fp32 it measured slower during development, so it stays off there.
+            # them internally either way. In fp32 the layout gains little (benchmarks/encoder_flops.py times
+            # both), so it stays off there.
             x = x.contiguous(memory_format=torch.channels_last)
         return self.encoder.backbone(x)
 
@@ -174,7 +175,7 @@ class CameraEncoder(nn.Module):
         self.feature_dim = features.feature_dim
         self.frozen = config.encoder_regime == "frozen"
         # Set by compile_diffusion_modules. Only then does a frozen backbone run under inductor's freezing
-        # patch: importing inductor's config costs ~1.4 s that an eager policy should not pay.
+        # patch: importing inductor's config is slow, a cost an eager policy should not pay.
         self.compiled = False
         # A plain attribute, not a submodule: cached features are training-time state, never saved.
         self.feature_cache = (

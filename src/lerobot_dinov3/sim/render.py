@@ -1,9 +1,9 @@
 """The one render setting shared by evaluation and demo generation for the robosuite scenes.
 
-robosuite's default offscreen rendering costs 110-220 ms per step for two 84x84 cameras on a CPU (Mesa
-llvmpipe), mostly because the table/floor materials are reflective (an extra mirror pass) and because
-MSAA is on (`offsamples=4`). Turning both off gives ~30-65 ms with images that are almost identical at
-84x84. Demos and evaluation must render the same way, so the demo generator calls `apply_render_setting`
+robosuite's default offscreen rendering of two 84x84 cameras is slow on a CPU (Mesa llvmpipe), mostly
+because the table/floor materials are reflective (an extra mirror pass) and because MSAA is on
+(`offsamples=4`). Turning both off makes a step several times faster, with images that are almost
+identical at 84x84. Demos and evaluation must render the same way, so the demo generator calls `apply_render_setting`
 too; never tweak rendering anywhere else.
 
 The fast setting also culls, per camera and per render, the geoms whose bounding box lies outside the
@@ -12,8 +12,8 @@ the fingers). Culling is exact: a geom outside the frustum contributes no pixel,
 the images are identical with and without it. `benchmarks/sim_step.py` times the step with it on and off.
 
 Both settings also make the sim's own GL context current before each render. robosuite does not, so with
-several envs in one process (a sync vector env, the tests) every scene was drawn with whichever context
-was made current last, i.e. with another scene's uploaded meshes and textures.
+several envs in one process (a sync vector env, the tests) every scene would be drawn with whichever
+context was made current last, i.e. with another scene's uploaded meshes and textures.
 
 All of this lives on the offscreen render context, which robosuite recreates only when the sim itself is
 recreated (a hard reset or `reset_from_xml_string`). `ensure_render_setting` is cheap and idempotent:

@@ -59,8 +59,8 @@ def env_kwargs(
     """`robosuite.make` kwargs for a robomimic task as evaluation and demo generation need it.
 
     20 Hz, sparse reward, episode ends left to the caller (success / episode length), `hard_reset=False`
-    (a hard reset recompiles the XML and rebuilds the GL context on every reset, 1-2.5 s, and would drop
-    the render setting).
+    (a hard reset recompiles the XML and rebuilds the GL context on every reset, which is slow, and would
+    drop the render setting).
     """
     check_task(task, action_space)
     return {
