@@ -74,7 +74,7 @@ def main() -> None:
     report = out / "report"
     run("5/6 report (Markdown + CSV in Table I's layout, plots)", cli, "report", str(runs), "--out", str(report))
 
-    from lerobot_dinov3.experiments.local_hub import LocalHubServer
+    from lerobot_dinov3.hub.server import LocalHubServer
 
     registry = out / "registry"
     with LocalHubServer(registry, tokens={"demo-local-token": ["demo"]}) as hub:

@@ -19,6 +19,7 @@ LAYERS = [
     {"datasets"},
     {"experts"},
     {"experiments"},
+    {"hub"},
     {"cli"},
 ]
 LAYER = {name: index for index, names in enumerate(LAYERS) for name in names}

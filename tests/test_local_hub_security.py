@@ -23,7 +23,7 @@ OTHER = "hf_other_token_0123456789abcdef"
 
 @pytest.fixture
 def hub(tmp_path):
-    from lerobot_dinov3.experiments.local_hub import LocalHubServer
+    from lerobot_dinov3.hub.server import LocalHubServer
 
     root = tmp_path / "registry"
     with LocalHubServer(root, tokens={LAB: ["lab"], OTHER: ["other"]}) as server:
@@ -156,7 +156,7 @@ def test_writes_need_a_token_for_the_namespace(hub, token, status):
 
 
 def test_oversized_bodies_are_refused_unread(hub):
-    from lerobot_dinov3.experiments import local_hub
+    from lerobot_dinov3.hub import server as local_hub
 
     status, _, _ = _request(hub, "POST", "/api/models/lab/model/commit/main", token=LAB, body=b"",
                             headers={"Content-Length": str(local_hub.MAX_JSON_BODY + 1)})  # fmt: skip
@@ -164,7 +164,7 @@ def test_oversized_bodies_are_refused_unread(hub):
 
 
 def test_private_reads_need_a_known_token(tmp_path):
-    from lerobot_dinov3.experiments.local_hub import LocalHubServer
+    from lerobot_dinov3.hub.server import LocalHubServer
 
     with LocalHubServer(tmp_path / "registry", tokens={LAB: ["lab"]}, private_reads=True) as hub:
         assert _request(hub, "POST", "/api/repos/create", {"name": "model", "organization": "lab"}, LAB)[0] == 200
@@ -194,7 +194,7 @@ def test_the_real_client_shows_its_usual_errors_for_bad_tokens(hub, tmp_path):
 
 
 def test_tokens_load_from_a_file_or_the_environment(tmp_path, monkeypatch):
-    from lerobot_dinov3.experiments.local_hub import load_tokens
+    from lerobot_dinov3.hub.server import load_tokens
 
     (tmp_path / "tokens.json").write_text(json.dumps({LAB: ["lab"]}))
     assert load_tokens(tmp_path / "tokens.json") == {LAB: ["lab"]}
@@ -233,7 +233,7 @@ def test_readers_see_one_revision_or_the_next_never_a_mix(hub):
 
 
 def test_a_commit_killed_midway_leaves_the_previous_revision(hub, monkeypatch):
-    from lerobot_dinov3.experiments import local_hub
+    from lerobot_dinov3.hub import server as local_hub
 
     before = _repo_files(hub)
     head = hub.hub.head("lab/model")
@@ -280,7 +280,7 @@ def test_concurrent_pushes_to_one_repo_land_whole_one_after_the_other(hub, tmp_p
     import os
     import threading
 
-    from lerobot_dinov3.experiments.local_hub import LFS_THRESHOLD
+    from lerobot_dinov3.hub.server import LFS_THRESHOLD
 
     pushes, upload_root = {}, tmp_path_factory.mktemp("pushes")
     for name in ("push_a", "push_b"):
@@ -323,7 +323,7 @@ def test_concurrent_pushes_to_one_repo_land_whole_one_after_the_other(hub, tmp_p
 
 
 def _start_server(root, tokens_file, port: int = 0) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.experiments.local_hub", "--root", str(root),
+    proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.hub.server", "--root", str(root),
                              "--port", str(port), "--tokens", str(tokens_file)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=subprocess_env())  # fmt: skip
     for line in proc.stdout:

@@ -32,7 +32,7 @@ def test_import_is_light():
 
 def test_the_package_itself_registers_nothing_and_imports_neither_torch_nor_lerobot():
     code = (
-        "import sys, json; import lerobot_dinov3, lerobot_dinov3.experiments.local_hub, lerobot_dinov3.experts.parallel; "
+        "import sys, json; import lerobot_dinov3, lerobot_dinov3.hub.server, lerobot_dinov3.experts.parallel; "
         "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules} & {'torch', 'lerobot', 'transformers', 'robosuite'})))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=subprocess_env())

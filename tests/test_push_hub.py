@@ -22,7 +22,7 @@ TOKEN = "hf_localtesttoken_0123456789abcdef"
 
 @pytest.fixture
 def hub(tmp_path):
-    from lerobot_dinov3.experiments.local_hub import LocalHubServer
+    from lerobot_dinov3.hub.server import LocalHubServer
 
     with LocalHubServer(tmp_path / "registry", tokens={TOKEN: ["lab"]}) as server:
         yield server

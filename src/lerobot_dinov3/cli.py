@@ -32,7 +32,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "Table I-style Markdown/CSV report and plots of a grid's results",
     ),
     "push": (
-        "lerobot_dinov3.experiments.push_cli",
+        "lerobot_dinov3.hub.push_cli",
         "push a trained policy with its model card to a (Hub-compatible) registry",
     ),
 }

@@ -23,7 +23,7 @@ What it protects:
 What it does not: TLS, users and passwords, rate limits, several server processes on one root (a server is
 its root's only writer).
 
-    python -m lerobot_dinov3.experiments.local_hub --root ./registry --port 8765 --tokens tokens.json
+    python -m lerobot_dinov3.hub.server --root ./registry --port 8765 --tokens tokens.json
 """
 
 from __future__ import annotations
