@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from dataset_sources import LIFT_ENV_ARGS, varied_images, write_robomimic
-from lerobot_dinov3 import features as F
+from lerobot_dinov3 import features as layout
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.datasets import abs_actions as A
 from lerobot_dinov3.sim.actions import abs10_to_robosuite
@@ -84,12 +84,12 @@ def dataset_actions(root, episode):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     ds = LeRobotDataset("test/lift_abs", root=root, episodes=[episode], video_backend="pyav")
-    return np.stack([ds[i][F.ACTION_KEY].numpy() for i in range(len(ds))])
+    return np.stack([ds[i][layout.ACTION_KEY].numpy() for i in range(len(ds))])
 
 
 def test_abs_dataset_layout(converted):
     info = json.loads((converted / "meta/info.json").read_text())
-    assert tuple(info["features"][F.ACTION_KEY]["shape"]) == (F.ROBOMIMIC_ACTION_DIMS["abs"],)
+    assert tuple(info["features"][layout.ACTION_KEY]["shape"]) == (layout.ROBOMIMIC_ACTION_DIMS["abs"],)
     assert json.loads((converted / "meta/conversion.json").read_text())["action_space"] == "abs"
 
 

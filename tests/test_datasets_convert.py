@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from dataset_sources import pusht_arrays, robomimic_demo, write_pusht, write_robomimic
-from lerobot_dinov3 import features as F
+from lerobot_dinov3 import features as layout
 from lerobot_dinov3.cli import main
 
 VIDEO_MEAN_TOL = 6.0
@@ -84,28 +84,28 @@ def test_robomimic_every_frame_matches_source(robomimic_converted, robomimic_fil
     mode, root = robomimic_converted
     ds = load(root, "test/robomimic")
     assert ds.num_episodes == len(ROBOMIMIC_LENGTHS) and len(ds) == sum(ROBOMIMIC_LENGTHS)
-    assert ds.fps == F.ROBOMIMIC_FPS
+    assert ds.fps == layout.ROBOMIMIC_FPS
     with h5py.File(robomimic_file) as f:
         expected_index = 0
         for ep, length in enumerate(ROBOMIMIC_LENGTHS):  # episode k must be demo_k (numeric order)
             demo = f[f"data/demo_{ep}"]
-            images = {feat: demo[f"obs/{cam}_image"][()] for cam, feat in F.ROBOMIMIC_CAMERAS.items()}
-            state = np.concatenate([demo[f"obs/{k}"][()] for k in F.ROBOMIMIC_STATE_KEYS], axis=1)
+            images = {feat: demo[f"obs/{cam}_image"][()] for cam, feat in layout.ROBOMIMIC_CAMERAS.items()}
+            state = np.concatenate([demo[f"obs/{k}"][()] for k in layout.ROBOMIMIC_STATE_KEYS], axis=1)
             for t in range(length):
                 item = ds[expected_index]
                 assert int(item["episode_index"]) == ep and int(item["frame_index"]) == t
                 for feat, src in images.items():
                     check_image(mode, to_hwc_uint8_float(item[feat]), src, t)
-                np.testing.assert_array_equal(item[F.STATE_KEY].numpy(), state[t].astype(np.float32))
-                np.testing.assert_array_equal(item[F.ACTION_KEY].numpy(), demo["actions"][t].astype(np.float32))
-                assert item["task"] == F.ROBOMIMIC_TASK_DESCRIPTIONS["lift"]
+                np.testing.assert_array_equal(item[layout.STATE_KEY].numpy(), state[t].astype(np.float32))
+                np.testing.assert_array_equal(item[layout.ACTION_KEY].numpy(), demo["actions"][t].astype(np.float32))
+                assert item["task"] == layout.ROBOMIMIC_TASK_DESCRIPTIONS["lift"]
                 expected_index += 1
 
 
 def test_robomimic_metadata(robomimic_converted, robomimic_file):
     mode, root = robomimic_converted
     info = json.loads((root / "meta/info.json").read_text())
-    for key, spec in F.robomimic_features("delta").items():
+    for key, spec in layout.robomimic_features("delta").items():
         got = info["features"][key]
         assert got["dtype"] == ("image" if mode == "images" and spec["dtype"] == "video" else spec["dtype"])
         assert tuple(got["shape"]) == spec["shape"] and got["names"] == spec["names"]
@@ -141,7 +141,7 @@ def test_robomimic_demo_numbers_with_gaps_convert_in_numeric_order(tmp_path):
         for t in range(length):
             item = ds[index]
             assert int(item["episode_index"]) == ep and int(item["frame_index"]) == t
-            np.testing.assert_array_equal(item[F.ACTION_KEY].numpy(), demo["actions"][t].astype(np.float32))
+            np.testing.assert_array_equal(item[layout.ACTION_KEY].numpy(), demo["actions"][t].astype(np.float32))
             check_image("images", to_hwc_uint8_float(item["observation.images.agentview"]),
                         demo["obs/agentview_image"], t)  # fmt: skip
             index += 1
@@ -157,7 +157,7 @@ def test_pusht_every_frame_matches_source(pusht_converted, pusht_file):
     mode, root = pusht_converted
     ds = load(root, "test/pusht")
     arrays = pusht_arrays(PUSHT_LENGTHS)
-    assert ds.num_episodes == len(PUSHT_LENGTHS) and ds.fps == F.PUSHT_FPS
+    assert ds.num_episodes == len(PUSHT_LENGTHS) and ds.fps == layout.PUSHT_FPS
     ends = arrays["meta/episode_ends"]
     starts = np.concatenate([[0], ends[:-1]])
     for i in range(len(ds)):
@@ -166,12 +166,12 @@ def test_pusht_every_frame_matches_source(pusht_converted, pusht_file):
         t = int(item["frame_index"])
         assert starts[ep] + t == i
         episode_imgs = arrays["data/img"][starts[ep] : ends[ep]].astype(np.uint8)
-        check_image(mode, to_hwc_uint8_float(item[F.PUSHT_IMAGE_KEY]), episode_imgs, t)
-        np.testing.assert_array_equal(item[F.STATE_KEY].numpy(), arrays["data/state"][i, :2])
-        np.testing.assert_array_equal(item[F.ACTION_KEY].numpy(), arrays["data/action"][i])
-        assert item["task"] == F.PUSHT_TASK_DESCRIPTION
+        check_image(mode, to_hwc_uint8_float(item[layout.PUSHT_IMAGE_KEY]), episode_imgs, t)
+        np.testing.assert_array_equal(item[layout.STATE_KEY].numpy(), arrays["data/state"][i, :2])
+        np.testing.assert_array_equal(item[layout.ACTION_KEY].numpy(), arrays["data/action"][i])
+        assert item["task"] == layout.PUSHT_TASK_DESCRIPTION
     info = json.loads((root / "meta/info.json").read_text())
-    for key, spec in F.pusht_features().items():
+    for key, spec in layout.pusht_features().items():
         assert tuple(info["features"][key]["shape"]) == spec["shape"]
     inits = np.load(root / "meta/init_states.npz")
     for ep in range(len(PUSHT_LENGTHS)):

@@ -14,7 +14,7 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.envs.utils import env_to_policy_features
 from scipy.spatial.transform import Rotation
 
-from lerobot_dinov3 import features as F
+from lerobot_dinov3 import features as layout
 from lerobot_dinov3.envs.configs import PushtDPEnvConfig, RobomimicEnvConfig
 from lerobot_dinov3.envs.init_states import load_init_states, pick_init_state, save_init_states
 from lerobot_dinov3.sim.rotations import (
@@ -48,7 +48,7 @@ def test_robomimic_policy_features_match_dataset_layout(action_space):
     """What a policy trained on a converted dataset expects is exactly what the env declares."""
     cfg = RobomimicEnvConfig(task="can", action_space=action_space)
     policy_features = env_to_policy_features(cfg)
-    dataset = F.robomimic_features(action_space)
+    dataset = layout.robomimic_features(action_space)
     assert set(policy_features) == set(dataset)
     for key, spec in dataset.items():
         shape = tuple(spec["shape"])
@@ -56,18 +56,18 @@ def test_robomimic_policy_features_match_dataset_layout(action_space):
             assert policy_features[key].type is FeatureType.VISUAL
             shape = (shape[2], shape[0], shape[1])  # the policy sees CHW
         assert policy_features[key].shape == shape, key
-    assert policy_features["action"].shape == (F.ROBOMIMIC_ACTION_DIMS[action_space],)
-    assert cfg.fps == F.ROBOMIMIC_FPS and cfg.episode_length == F.ROBOMIMIC_MAX_STEPS
+    assert policy_features["action"].shape == (layout.ROBOMIMIC_ACTION_DIMS[action_space],)
+    assert cfg.fps == layout.ROBOMIMIC_FPS and cfg.episode_length == layout.ROBOMIMIC_MAX_STEPS
 
 
 def test_pusht_policy_features_match_dataset_layout():
     cfg = PushtDPEnvConfig()
     policy_features = env_to_policy_features(cfg)
-    assert set(policy_features) == set(F.pusht_features())
-    assert policy_features[F.PUSHT_IMAGE_KEY].shape == (3, F.PUSHT_IMAGE_SIZE, F.PUSHT_IMAGE_SIZE)
-    assert policy_features["observation.state"].shape == (F.PUSHT_STATE_DIM,)
-    assert policy_features["action"].shape == (F.PUSHT_ACTION_DIM,)
-    assert cfg.fps == F.PUSHT_FPS and cfg.episode_length == F.PUSHT_MAX_STEPS
+    assert set(policy_features) == set(layout.pusht_features())
+    assert policy_features[layout.PUSHT_IMAGE_KEY].shape == (3, layout.PUSHT_IMAGE_SIZE, layout.PUSHT_IMAGE_SIZE)
+    assert policy_features["observation.state"].shape == (layout.PUSHT_STATE_DIM,)
+    assert policy_features["action"].shape == (layout.PUSHT_ACTION_DIM,)
+    assert cfg.fps == layout.PUSHT_FPS and cfg.episode_length == layout.PUSHT_MAX_STEPS
 
 
 @pytest.mark.parametrize(
@@ -105,7 +105,7 @@ def test_multi_task_suites_and_picklable_factories():
         assert vec.num_envs == 2
         assert vec.get_attr("task") == ("can", "can")
         assert vec.call("_max_episode_steps") == (7, 7)
-        assert vec.metadata["render_fps"] == F.ROBOMIMIC_FPS
+        assert vec.metadata["render_fps"] == layout.ROBOMIMIC_FPS
         assert all(env.unwrapped._env is None for env in vec.envs)
         for fn in vec.env_fns:
             pickle.loads(pickle.dumps(fn))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from lerobot_dinov3 import features as F
+from lerobot_dinov3 import features as layout
 from lerobot_dinov3.envs.configs import PushtDPEnvConfig
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.envs.pusht_env import PushtDPEnv, dp_initial_state
@@ -38,8 +38,8 @@ def test_check_env_and_declared_features(env):
     assert env.action_space.shape == cfg.features["action"].shape
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.shape == (384, 384, 3)
-    assert env._max_episode_steps == F.PUSHT_MAX_STEPS and env.metadata["render_fps"] == F.PUSHT_FPS
-    assert env.task == "PushT-v0" and env.task_description == F.PUSHT_TASK_DESCRIPTION
+    assert env._max_episode_steps == layout.PUSHT_MAX_STEPS and env.metadata["render_fps"] == layout.PUSHT_FPS
+    assert env.task == "PushT-v0" and env.task_description == layout.PUSHT_TASK_DESCRIPTION
 
 
 def test_seeds_follow_diffusion_policy(env):

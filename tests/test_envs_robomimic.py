@@ -11,7 +11,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from lerobot.envs.utils import preprocess_observation
 
-from lerobot_dinov3 import features as F
+from lerobot_dinov3 import features as layout
 from lerobot_dinov3.envs.configs import RobomimicEnvConfig
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
@@ -42,23 +42,23 @@ def test_check_env_and_declared_features(get_env, task):
     cfg = RobomimicEnvConfig(task=task)
     obs, info = env.reset(seed=0)
     assert info["is_success"] is False
-    for cam in F.ROBOMIMIC_CAMERAS:
+    for cam in layout.ROBOMIMIC_CAMERAS:
         feature = cfg.features[f"pixels/{cam}"]
         assert obs["pixels"][cam].shape == feature.shape and obs["pixels"][cam].dtype == np.uint8
     assert obs["agent_pos"].shape == cfg.features["agent_pos"].shape and obs["agent_pos"].dtype == np.float32
     assert env.action_space.shape == cfg.features["action"].shape
     # LeRobot's own observation mapping yields exactly the dataset keys.
     batch = {"pixels": {c: im[None] for c, im in obs["pixels"].items()}, "agent_pos": obs["agent_pos"][None]}
-    assert set(preprocess_observation(batch)) == set(F.robomimic_features()) - {F.ACTION_KEY}
+    assert set(preprocess_observation(batch)) == set(layout.robomimic_features()) - {layout.ACTION_KEY}
     # State = eef_pos + eef_quat (hand body) + gripper_qpos, from robosuite's own observables.
     raw = env.sim_env._get_observations(force_update=True)
     np.testing.assert_allclose(
-        obs["agent_pos"], np.concatenate([raw[k] for k in F.ROBOMIMIC_STATE_KEYS]), rtol=1e-6, atol=1e-6
+        obs["agent_pos"], np.concatenate([raw[k] for k in layout.ROBOMIMIC_STATE_KEYS]), rtol=1e-6, atol=1e-6
     )
     frame = env.render()
     assert frame.dtype == np.uint8 and frame.shape == (84, 168, 3)
-    assert env.task == task and env.task_description == F.ROBOMIMIC_TASK_DESCRIPTIONS[task]
-    assert env._max_episode_steps == F.ROBOMIMIC_MAX_STEPS and env.metadata["render_fps"] == F.ROBOMIMIC_FPS
+    assert env.task == task and env.task_description == layout.ROBOMIMIC_TASK_DESCRIPTIONS[task]
+    assert env._max_episode_steps == layout.ROBOMIMIC_MAX_STEPS and env.metadata["render_fps"] == layout.ROBOMIMIC_FPS
 
 
 def test_images_are_robomimic_orientation(get_env):
@@ -113,7 +113,7 @@ def test_reset_from_stored_state_is_identical(get_env, task):
     env.step(np.zeros(7, dtype=np.float32))
     obs_b, _ = env.reset(options={"state": state})
     np.testing.assert_allclose(env.get_state(), state, atol=1e-12)
-    for cam in F.ROBOMIMIC_CAMERAS:
+    for cam in layout.ROBOMIMIC_CAMERAS:
         np.testing.assert_array_equal(obs_a["pixels"][cam], obs_b["pixels"][cam])
     np.testing.assert_array_equal(obs_a["agent_pos"], obs_b["agent_pos"])
 
@@ -163,7 +163,7 @@ def test_success_terminates_and_length_truncates(get_env, monkeypatch):
         _, reward, terminated, truncated, info = env.step(np.zeros(7, dtype=np.float32))
         assert terminated and not truncated and info["is_success"] is True and reward == 1.0
     finally:
-        env._max_episode_steps = F.ROBOMIMIC_MAX_STEPS
+        env._max_episode_steps = layout.ROBOMIMIC_MAX_STEPS
 
 
 def test_simulator_failure_ends_episode_as_failure(get_env, monkeypatch, tmp_path, caplog):
@@ -215,7 +215,7 @@ def test_each_env_renders_with_its_own_gl_context(get_env):
     before = lift.reset(seed=5)[0]["pixels"]
     get_env("square").reset(seed=0)  # its context is now the current one
     after = lift.reset(seed=5)[0]["pixels"]
-    for cam in F.ROBOMIMIC_CAMERAS:
+    for cam in layout.ROBOMIMIC_CAMERAS:
         np.testing.assert_array_equal(before[cam], after[cam])
 
 
@@ -232,7 +232,7 @@ def test_frustum_culling_is_exact(get_env, task):
     for _ in range(8):
         for _ in range(3):
             env.step(rng.uniform(-1, 1, 7).astype(np.float32))
-        for cam in F.ROBOMIMIC_CAMERAS:
+        for cam in layout.ROBOMIMIC_CAMERAS:
             camera_id = env.sim_env.sim.model.camera_name2id(cam)
             ctx.render(84, 84, camera_id=camera_id)
             fast = ctx.read_pixels(84, 84)

@@ -16,7 +16,7 @@ import pytest
 import zarr
 
 from conftest import lerobot_script, run_concurrently, subprocess_env
-from lerobot_dinov3 import features as F
+from lerobot_dinov3 import features as layout
 
 ROBOMIMIC_TASKS = ("lift", "can", "square")
 STATE_DIMS = {"lift": 32, "can": 71, "square": 45}
@@ -53,7 +53,7 @@ def test_robomimic_layout_matches_upstream_readers(generated, task):
         data = f["data"]
         assert sorted(data.keys()) == ["demo_0", "demo_1"]  # contiguous, as DP's loop assumes
         env_args = json.loads(data.attrs["env_args"])
-        assert env_args["env_name"] == F.ROBOMIMIC_TASKS[task] and env_args["env_type"] == 1
+        assert env_args["env_name"] == layout.ROBOMIMIC_TASKS[task] and env_args["env_type"] == 1
         arm = env_args["env_kwargs"]["controller_configs"]["body_parts"]["right"]
         assert arm["type"] == "OSC_POSE" and arm["input_type"] == "delta" and arm["kp"] == 150
         total = 0
@@ -95,7 +95,7 @@ def test_robomimic_states_reproduce_the_stored_images_in_the_eval_env(generated,
     with h5py.File(generated[task], "r") as f:
         demo = f["data/demo_1"]
         states = demo["states"][()]
-        images = {cam: demo[f"obs/{cam}_image"][()] for cam in F.ROBOMIMIC_CAMERAS}
+        images = {cam: demo[f"obs/{cam}_image"][()] for cam in layout.ROBOMIMIC_CAMERAS}
         eef = demo["obs/robot0_eef_pos"][()]
         model_file = demo.attrs["model_file"]
         env_args = json.loads(f["data"].attrs["env_args"])

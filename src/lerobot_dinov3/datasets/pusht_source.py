@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_dinov3 import features as F
+from lerobot_dinov3 import features as layout
 from lerobot_dinov3.datasets.episodes import Episode, Source, SourceInfo, check_finite
 from lerobot_dinov3.errors import UserError
 
@@ -59,10 +59,10 @@ class PushtSource(Source):
         return arr
 
     def _validate(self) -> None:
-        size = F.PUSHT_IMAGE_SIZE
+        size = layout.PUSHT_IMAGE_SIZE
         self._img = self._array("data/img", (size, size, 3), float_only=False)
         self._state = self._array("data/state", (_SIM_STATE_DIM,))
-        self._action = self._array("data/action", (F.PUSHT_ACTION_DIM,))
+        self._action = self._array("data/action", (layout.PUSHT_ACTION_DIM,))
         n = self._img.shape[0]
         for key, arr in (("data/state", self._state), ("data/action", self._action)):
             if arr.shape[0] != n:
@@ -88,9 +88,9 @@ class PushtSource(Source):
         valid = dp_validation_episodes(num)
         return SourceInfo(
             path=str(self.path),
-            fps=F.PUSHT_FPS,
-            features=F.pusht_features(),
-            task=F.PUSHT_TASK_DESCRIPTION,
+            fps=layout.PUSHT_FPS,
+            features=layout.pusht_features(),
+            task=layout.PUSHT_TASK_DESCRIPTION,
             robot_type="pusht",
             num_episodes=num,
             num_frames=self._bounds[-1][1],
@@ -118,9 +118,9 @@ class PushtSource(Source):
                 index=index,
                 name=f"episode {index}",
                 frames={
-                    F.PUSHT_IMAGE_KEY: self._image(index, start, end),
-                    F.STATE_KEY: state[:, : F.PUSHT_STATE_DIM].astype(np.float32),
-                    F.ACTION_KEY: action.astype(np.float32),
+                    layout.PUSHT_IMAGE_KEY: self._image(index, start, end),
+                    layout.STATE_KEY: state[:, : layout.PUSHT_STATE_DIM].astype(np.float32),
+                    layout.ACTION_KEY: action.astype(np.float32),
                 },
                 init_state=state[0].astype(np.float64),
             )

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_dinov3 import features as F
+from lerobot_dinov3 import features as layout
 from lerobot_dinov3.datasets.episodes import Episode, Source, SourceInfo, check_finite
 from lerobot_dinov3.errors import UserError
 
@@ -28,13 +28,13 @@ def _image_key(camera: str) -> str:
 
 def _expected_shapes() -> dict[str, tuple[tuple[int, ...], str]]:
     """hdf5 key -> (per-frame shape, dtype kind); dtype kind 'u1' means exactly uint8, 'f' any float."""
-    size = F.ROBOMIMIC_IMAGE_SIZE
+    size = layout.ROBOMIMIC_IMAGE_SIZE
     shapes: dict[str, tuple[tuple[int, ...], str]] = {
-        _image_key(cam): ((size, size, 3), "u1") for cam in F.ROBOMIMIC_CAMERAS
+        _image_key(cam): ((size, size, 3), "u1") for cam in layout.ROBOMIMIC_CAMERAS
     }
     state_dims = {"robot0_eef_pos": 3, "robot0_eef_quat": 4, "robot0_gripper_qpos": 2}
-    assert sum(state_dims[k] for k in F.ROBOMIMIC_STATE_KEYS) == F.ROBOMIMIC_STATE_DIM
-    for key in F.ROBOMIMIC_STATE_KEYS:
+    assert sum(state_dims[k] for k in layout.ROBOMIMIC_STATE_KEYS) == layout.ROBOMIMIC_STATE_DIM
+    for key in layout.ROBOMIMIC_STATE_KEYS:
         shapes[f"obs/{key}"] = ((state_dims[key],), "f")
     shapes["actions"] = ((_ACTION_DIM_IN_FILE,), "f")
     shapes["states"] = ((None,), "f")  # width depends on the task (Lift 32, Can 71, Square 45)
@@ -47,9 +47,9 @@ def _describe(shape, kind) -> str:
 
 
 def task_for_env(env_name: str) -> str:
-    for task, name in F.ROBOMIMIC_TASKS.items():
+    for task, name in layout.ROBOMIMIC_TASKS.items():
         if name == env_name:
-            return F.ROBOMIMIC_TASK_DESCRIPTIONS[task]
+            return layout.ROBOMIMIC_TASK_DESCRIPTIONS[task]
     return env_name  # an env we have no description for still converts; its name is the best we have
 
 
@@ -169,8 +169,8 @@ class RobomimicSource(Source):
         robot = robots[0] if isinstance(robots, (list, tuple)) else robots
         return SourceInfo(
             path=str(self.path),
-            fps=F.ROBOMIMIC_FPS,
-            features=F.robomimic_features(self.action_space),
+            fps=layout.ROBOMIMIC_FPS,
+            features=layout.robomimic_features(self.action_space),
             task=task_for_env(self.env_name),
             robot_type=str(robot).lower(),
             num_episodes=len(self.demo_names),
@@ -210,14 +210,16 @@ class RobomimicSource(Source):
         for index, name in enumerate(self.demo_names):
             lowdim = {
                 key: self._read(name, key)
-                for key in (*(f"obs/{k}" for k in F.ROBOMIMIC_STATE_KEYS), "actions", "states")
+                for key in (*(f"obs/{k}" for k in layout.ROBOMIMIC_STATE_KEYS), "actions", "states")
             }
             for key, array in lowdim.items():
                 check_finite(array, f"{self.path}: data/{name}/{key}")
-            state = np.concatenate([lowdim[f"obs/{k}"] for k in F.ROBOMIMIC_STATE_KEYS], axis=1)
-            frames = {feature: self._read(name, _image_key(camera)) for camera, feature in F.ROBOMIMIC_CAMERAS.items()}
-            frames[F.STATE_KEY] = state.astype(np.float32)
-            frames[F.ACTION_KEY] = self._actions(name, lowdim["states"], lowdim["actions"]).astype(np.float32)
+            state = np.concatenate([lowdim[f"obs/{k}"] for k in layout.ROBOMIMIC_STATE_KEYS], axis=1)
+            frames = {
+                feature: self._read(name, _image_key(camera)) for camera, feature in layout.ROBOMIMIC_CAMERAS.items()
+            }
+            frames[layout.STATE_KEY] = state.astype(np.float32)
+            frames[layout.ACTION_KEY] = self._actions(name, lowdim["states"], lowdim["actions"]).astype(np.float32)
             model_file = self._file["data"][name].attrs.get("model_file")
             if isinstance(model_file, bytes):
                 model_file = model_file.decode()

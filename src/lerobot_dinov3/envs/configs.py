@@ -18,7 +18,7 @@ from functools import partial
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 
-from lerobot_dinov3 import features as F
+from lerobot_dinov3 import features as layout
 from lerobot_dinov3.envs.init_states import resolve_init_states_path
 from lerobot_dinov3.sim.render import RENDER_SETTINGS  # light: mujoco is imported lazily there
 
@@ -32,7 +32,7 @@ def _policy_features(dataset_features: dict[str, dict], env_keys: dict[str, str]
         spec = dataset_features[ds_key]
         if spec["dtype"] in _FEATURE_TYPES:
             ftype = FeatureType.VISUAL
-        elif ds_key == F.ACTION_KEY:
+        elif ds_key == layout.ACTION_KEY:
             ftype = FeatureType.ACTION
         else:
             ftype = FeatureType.STATE
@@ -44,17 +44,17 @@ def robomimic_env_keys() -> dict[str, str]:
     """Env observation key -> dataset key. LeRobot maps `pixels[<cam>]` to `observation.images.<cam>`
     itself, so the dataset camera keys must be exactly that; checked here once."""
     keys = {}
-    for cam, ds_key in F.ROBOMIMIC_CAMERAS.items():
+    for cam, ds_key in layout.ROBOMIMIC_CAMERAS.items():
         if ds_key != f"observation.images.{cam}":
             raise AssertionError(f"features.ROBOMIMIC_CAMERAS[{cam!r}] must be 'observation.images.{cam}'")
         keys[f"pixels/{cam}"] = ds_key
-    keys["agent_pos"] = F.STATE_KEY
-    keys[F.ACTION_KEY] = F.ACTION_KEY
+    keys["agent_pos"] = layout.STATE_KEY
+    keys[layout.ACTION_KEY] = layout.ACTION_KEY
     return keys
 
 
 def pusht_env_keys() -> dict[str, str]:
-    return {"pixels": F.PUSHT_IMAGE_KEY, "agent_pos": F.STATE_KEY, F.ACTION_KEY: F.ACTION_KEY}
+    return {"pixels": layout.PUSHT_IMAGE_KEY, "agent_pos": layout.STATE_KEY, layout.ACTION_KEY: layout.ACTION_KEY}
 
 
 def _check_positive(name: str, value: int) -> None:
@@ -72,9 +72,9 @@ class RobomimicEnvConfig(EnvConfig):
     """
 
     task: str = "lift"
-    fps: int = F.ROBOMIMIC_FPS
+    fps: int = layout.ROBOMIMIC_FPS
     action_space: str = "delta"  # delta: 7-d OSC delta (robomimic ph); abs: 10-d pos + rotation_6d + gripper
-    episode_length: int = F.ROBOMIMIC_MAX_STEPS
+    episode_length: int = layout.ROBOMIMIC_MAX_STEPS
     render: str = "fast"  # sim/render.py; must match how the training demos were rendered
     init_states_path: str | None = None  # dataset root or .npz with episode_<i> states ("train" rows)
     features: dict[str, PolicyFeature] = field(default_factory=dict)
@@ -82,19 +82,19 @@ class RobomimicEnvConfig(EnvConfig):
 
     def __post_init__(self):
         tasks = self.tasks
-        unknown = [t for t in tasks if t not in F.ROBOMIMIC_TASKS]
+        unknown = [t for t in tasks if t not in layout.ROBOMIMIC_TASKS]
         if not tasks or unknown:
             raise ValueError(
                 f"--env.task={self.task!r}: unknown robomimic task {unknown or self.task!r}; "
-                f"valid tasks: {', '.join(F.ROBOMIMIC_TASKS)} (or a comma-separated list of them)"
+                f"valid tasks: {', '.join(layout.ROBOMIMIC_TASKS)} (or a comma-separated list of them)"
             )
-        if self.action_space not in F.ROBOMIMIC_ACTION_DIMS:
+        if self.action_space not in layout.ROBOMIMIC_ACTION_DIMS:
             raise ValueError(
                 f"--env.action_space={self.action_space!r} is not valid; choose one of "
-                f"{', '.join(F.ROBOMIMIC_ACTION_DIMS)}"
+                f"{', '.join(layout.ROBOMIMIC_ACTION_DIMS)}"
             )
-        if self.fps != F.ROBOMIMIC_FPS:
-            raise ValueError(f"--env.fps={self.fps}: the robomimic tasks run at {F.ROBOMIMIC_FPS} Hz only")
+        if self.fps != layout.ROBOMIMIC_FPS:
+            raise ValueError(f"--env.fps={self.fps}: the robomimic tasks run at {layout.ROBOMIMIC_FPS} Hz only")
         _check_positive("episode_length", self.episode_length)
         if self.render not in RENDER_SETTINGS:
             raise ValueError(f"--env.render={self.render!r} is not valid; choose one of {', '.join(RENDER_SETTINGS)}")
@@ -103,7 +103,7 @@ class RobomimicEnvConfig(EnvConfig):
                 raise ValueError("--env.init_states_path belongs to one dataset, so it needs a single --env.task")
             self.init_states_path = str(resolve_init_states_path(self.init_states_path))
         keys = robomimic_env_keys()
-        self.features = _policy_features(F.robomimic_features(self.action_space), keys)
+        self.features = _policy_features(layout.robomimic_features(self.action_space), keys)
         self.features_map = dict(keys)
 
     @property
@@ -143,8 +143,8 @@ class PushtDPEnvConfig(EnvConfig):
     300 steps, success at coverage > 0.95, DP score (max clip(coverage/0.95)) as reward/`info["score"]`."""
 
     task: str = "PushT-v0"
-    fps: int = F.PUSHT_FPS
-    episode_length: int = F.PUSHT_MAX_STEPS
+    fps: int = layout.PUSHT_FPS
+    episode_length: int = layout.PUSHT_MAX_STEPS
     visualization_size: int = 384  # size of the rendered video frames only; observations stay 96x96
     init_states_path: str | None = None  # dataset root or .npz with 5-d episode_<i> states ("train" rows)
     features: dict[str, PolicyFeature] = field(default_factory=dict)
@@ -153,14 +153,14 @@ class PushtDPEnvConfig(EnvConfig):
     def __post_init__(self):
         if self.task != "PushT-v0":
             raise ValueError(f"--env.task={self.task!r}: pusht_dp has a single task; valid tasks: PushT-v0")
-        if self.fps != F.PUSHT_FPS:
-            raise ValueError(f"--env.fps={self.fps}: Push-T runs at {F.PUSHT_FPS} Hz only")
+        if self.fps != layout.PUSHT_FPS:
+            raise ValueError(f"--env.fps={self.fps}: Push-T runs at {layout.PUSHT_FPS} Hz only")
         _check_positive("episode_length", self.episode_length)
         _check_positive("visualization_size", self.visualization_size)
         if self.init_states_path is not None:
             self.init_states_path = str(resolve_init_states_path(self.init_states_path))
         keys = pusht_env_keys()
-        self.features = _policy_features(F.pusht_features(), keys)
+        self.features = _policy_features(layout.pusht_features(), keys)
         self.features_map = dict(keys)
 
     @property

@@ -57,7 +57,7 @@ _STATE_SIZES = {"lift": 32, "can": 71, "square": 45, "pusht": 5}
 
 
 def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInfo:
-    from lerobot_dinov3 import features as F
+    from lerobot_dinov3 import features as layout
 
     info_path = root / "meta" / "info.json"
     if not info_path.is_file():
@@ -66,14 +66,14 @@ def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInf
     info = json.loads(info_path.read_text())
     features = info.get("features", {})
     spec = study.TASKS[task]
-    images = [F.PUSHT_IMAGE_KEY] if spec.env_type == "pusht_dp" else list(F.ROBOMIMIC_CAMERAS.values())
+    images = [layout.PUSHT_IMAGE_KEY] if spec.env_type == "pusht_dp" else list(layout.ROBOMIMIC_CAMERAS.values())
     missing = [k for k in images if k not in features]
     if missing:
         raise UserError(f"{task}: dataset {root} lacks {', '.join(missing)}; is it a {task} dataset?")
     action_space = None
-    action_dim = int(features.get(F.ACTION_KEY, {}).get("shape", [0])[0])
+    action_dim = int(features.get(layout.ACTION_KEY, {}).get("shape", [0])[0])
     if spec.env_type == "robomimic":
-        by_dim = {d: name for name, d in F.ROBOMIMIC_ACTION_DIMS.items()}
+        by_dim = {d: name for name, d in layout.ROBOMIMIC_ACTION_DIMS.items()}
         if action_dim not in by_dim:
             raise UserError(f"{task}: dataset {root} has {action_dim}-d actions; expected 7 (delta) or 10 (abs)")
         action_space = by_dim[action_dim]
