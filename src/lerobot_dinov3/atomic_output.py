@@ -27,14 +27,6 @@ from pathlib import Path
 from lerobot_dinov3.errors import UserError
 
 
-def add_output_flags(parser, target_flag: str) -> None:
-    """`--overwrite` (with `atomic_output`'s meaning) and `--no-progress`, for a command writing `target_flag`."""
-    parser.add_argument(
-        "--overwrite", action="store_true", help=f"replace an existing {target_flag} once the new one is done"
-    )
-    parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
-
-
 def _first_missing_ancestor(path: Path) -> Path | None:
     """The outermost directory that `mkdir(parents=True)` would create for `path`, so failure can undo it."""
     missing = None

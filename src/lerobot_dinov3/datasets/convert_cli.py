@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from lerobot_dinov3.atomic_output import add_output_flags
+from lerobot_dinov3.cli_args import add_format_commands, add_output_flags
 
 
 def _add_common(parser: argparse.ArgumentParser) -> None:
@@ -28,12 +28,13 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="source_format", required=True, metavar="FORMAT")
-    robomimic = sub.add_parser(
-        "robomimic",
-        help="robomimic hdf5 (data/demo_*, e.g. lift/ph/image.hdf5)",
-        description="Convert a robomimic hdf5 file (20 fps, two 84x84 cameras, 9-d state).",
-    )
+    formats = add_format_commands(parser, "source_format", {
+        "robomimic": ("robomimic hdf5 (data/demo_*, e.g. lift/ph/image.hdf5)",
+                      "Convert a robomimic hdf5 file (20 fps, two 84x84 cameras, 9-d state)."),
+        "pusht": ("Diffusion Policy Push-T zarr replay buffer (pusht_cchi_v7_replay.zarr)",
+                  "Convert Diffusion Policy's Push-T zarr (10 fps, one 96x96 camera, 2-d state)."),
+    })  # fmt: skip
+    robomimic, pusht = formats["robomimic"], formats["pusht"]
     robomimic.add_argument("input", help="robomimic .hdf5 file")
     robomimic.add_argument(
         "--action-space",
@@ -43,11 +44,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "computed by replaying every state through robosuite's OSC controller",
     )
     _add_common(robomimic)
-    pusht = sub.add_parser(
-        "pusht",
-        help="Diffusion Policy Push-T zarr replay buffer (pusht_cchi_v7_replay.zarr)",
-        description="Convert Diffusion Policy's Push-T zarr (10 fps, one 96x96 camera, 2-d state).",
-    )
     pusht.add_argument("input", help="Push-T .zarr directory (or .zarr.zip)")
     _add_common(pusht)
 

@@ -29,6 +29,7 @@ import contextlib
 from pathlib import Path
 
 from lerobot_dinov3.atomic_output import sigterm_as_interrupt
+from lerobot_dinov3.cli_args import add_repeatable
 from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import study
 from lerobot_dinov3.experiments.grid_plan import find_scripts, make_plan, print_plan
@@ -45,13 +46,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--encoders", default="dinov3_vits16,resnet18", help="comma list (default %(default)s)")
     parser.add_argument("--regimes", default=",".join(study.REGIMES), help="comma list (default %(default)s)")
     parser.add_argument("--out", type=Path, metavar="RUNS_DIR", help="where the cells are written (required)")
-    parser.add_argument(
-        "--dataset",
-        action="append",
-        default=[],
-        metavar="TASK=ROOT",
-        help="converted dataset of a task (repeatable), e.g. lift=data/lift_ph_abs",
-    )
+    add_repeatable(parser, "--dataset", "TASK=ROOT", "converted dataset of a task, e.g. lift=data/lift_ph_abs")
     parser.add_argument(
         "--datasets-dir",
         type=Path,
@@ -74,23 +69,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--splits", default="test,train", help="which rows to evaluate (default %(default)s)")
     parser.add_argument("--eval-batch-size", type=int, default=0, help="parallel envs per lerobot-eval (0: auto)")
     parser.add_argument("--device", help="--policy.device for training and evaluation (default: LeRobot's choice)")
-    parser.add_argument("--pretrained", action="append", default=[], metavar="ENCODER=SOURCE",
-                        help="pretrained weights for frozen/finetune cells: a Hub id or local directory "
-                        "(default: torchvision ImageNet-1k for resnet18, the gated facebook/dinov3 repo)")  # fmt: skip
-    parser.add_argument(
-        "--train-arg",
-        action="append",
-        default=[],
-        metavar="FLAG",
-        help="extra lerobot-train flag, written with '=': --train-arg=--num_workers=8 (repeatable)",
-    )
-    parser.add_argument(
-        "--eval-arg",
-        action="append",
-        default=[],
-        metavar="FLAG",
-        help="extra lerobot-eval flag: --eval-arg=--policy.num_inference_steps=10 (repeatable)",
-    )
+    add_repeatable(parser, "--pretrained", "ENCODER=SOURCE", "pretrained weights for frozen/finetune cells: a Hub "
+                   "id or local directory (default: torchvision ImageNet-1k for resnet18, the gated facebook/dinov3 "
+                   "repo)")  # fmt: skip
+    add_repeatable(parser, "--train-arg", "FLAG", "extra lerobot-train flag, written with '=': "
+                   "--train-arg=--num_workers=8")  # fmt: skip
+    add_repeatable(parser, "--eval-arg", "FLAG", "extra lerobot-eval flag: --eval-arg=--policy.num_inference_steps=10")
     parser.add_argument("--prune-training-state", action="store_true",
                         help="when a cell is done, delete the optimizer/scheduler/RNG state of all but its final "
                         "checkpoint (about 2/3 of each checkpoint; only the latest is ever resumed from)")  # fmt: skip

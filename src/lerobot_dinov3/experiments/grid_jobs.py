@@ -24,6 +24,7 @@ import json
 import time
 from pathlib import Path
 
+from lerobot_dinov3.cli_args import add_repeatable
 from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments.cell_lock import describe_holder, holder
@@ -51,16 +52,9 @@ def add_arguments(parser) -> None:
     group.add_argument("--max-requeues", type=int, default=20,
                        help="how many times a cell may hit the time limit and be requeued (default %(default)s; "
                        "preemptions do not count)")  # fmt: skip
-    group.add_argument("--sbatch", action="append", default=[], metavar="KEY=VALUE",
-                       help="extra sbatch option without the dashes, e.g. --sbatch account=robots "
-                       "--sbatch qos=high (repeatable)")  # fmt: skip
-    group.add_argument(
-        "--job-setup",
-        action="append",
-        default=[],
-        metavar="CMD",
-        help="shell line run in the job before the cell, e.g. 'module load cuda' (repeatable)",
-    )
+    add_repeatable(group, "--sbatch", "KEY=VALUE", "extra sbatch option without the dashes, e.g. --sbatch "
+                   "account=robots --sbatch qos=high")  # fmt: skip
+    add_repeatable(group, "--job-setup", "CMD", "shell line run in the job before the cell, e.g. 'module load cuda'")
     group.add_argument("--wait", action="store_true", help="slurm: wait for every job and print the summary")
 
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from lerobot_dinov3.atomic_output import add_output_flags
+from lerobot_dinov3.cli_args import add_format_commands, add_output_flags
 from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.features import ROBOMIMIC_TASKS
 
@@ -27,20 +27,16 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    sub = parser.add_subparsers(dest="target_format", required=True, metavar="FORMAT")
-    robomimic = sub.add_parser(
-        "robomimic",
-        help="robosuite Lift / Can / Square demos as a robomimic ph hdf5",
-        description="Scripted robosuite demos (delta OSC_POSE, two 84x84 cameras) as a robomimic hdf5 file.",
-    )
+    formats = add_format_commands(parser, "target_format", {
+        "robomimic": ("robosuite Lift / Can / Square demos as a robomimic ph hdf5",
+                      "Scripted robosuite demos (delta OSC_POSE, two 84x84 cameras) as a robomimic hdf5 file."),
+        "pusht": ("Push-T demos as Diffusion Policy's zarr replay buffer",
+                  "Scripted Push-T demos (absolute 2-d targets, 96x96 images) as a DP replay-buffer zarr."),
+    })  # fmt: skip
+    robomimic, pusht = formats["robomimic"], formats["pusht"]
     robomimic.add_argument("--task", required=True, choices=list(ROBOMIMIC_TASKS))
     robomimic.add_argument("--out", required=True, help="output .hdf5 file")
     _add_common(robomimic)
-    pusht = sub.add_parser(
-        "pusht",
-        help="Push-T demos as Diffusion Policy's zarr replay buffer",
-        description="Scripted Push-T demos (absolute 2-d targets, 96x96 images) as a DP replay-buffer zarr.",
-    )
     pusht.add_argument("--out", required=True, help="output .zarr directory")
     _add_common(pusht)
 

@@ -15,8 +15,8 @@ from torch import nn
 
 
 class EmaCopy(nn.Module):
-    def __init__(self, source: nn.Module, *, power: float, inv_gamma: float, min_decay: float, max_decay: float,
-                 update_after_step: int):  # fmt: skip
+    def __init__(self, source: nn.Module, config):
+        """`config`: the policy config, whose `ema_*` fields are diffusers' EMA warm-up settings."""
         super().__init__()
         from diffusers.training_utils import EMAModel
 
@@ -28,12 +28,12 @@ class EmaCopy(nn.Module):
         self._trainable = [name for name, p in source.named_parameters() if p.requires_grad]
         self._ema = EMAModel(
             [p for _, p in self._source_params(source)],
-            decay=max_decay,
-            min_decay=min_decay,
-            update_after_step=update_after_step,
+            decay=config.ema_max_decay,
+            min_decay=config.ema_min_decay,
+            update_after_step=config.ema_update_after_step,
             use_ema_warmup=True,
-            inv_gamma=inv_gamma,
-            power=power,
+            inv_gamma=config.ema_inv_gamma,
+            power=config.ema_power,
             foreach=True,
         )
         self._bind_shadow()  # drop EMAModel's own clones: the copy's parameters are the shadow

@@ -124,18 +124,7 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
         if load_encoder_weights is None:
             load_encoder_weights = config.pretrained_path is None
         self.diffusion = DiffusionDinov3Model(config, load_encoder_weights=load_encoder_weights)
-        self.ema = (
-            EmaCopy(
-                self.diffusion,
-                power=config.ema_power,
-                inv_gamma=config.ema_inv_gamma,
-                min_decay=config.ema_min_decay,
-                max_decay=config.ema_max_decay,
-                update_after_step=config.ema_update_after_step,
-            )
-            if config.use_ema
-            else None
-        )
+        self.ema = EmaCopy(self.diffusion, config) if config.use_ema else None
         if config.compile_model:  # the EMA copy too: a deep copy does not carry a module's compiled forward
             compile_diffusion_modules(self.diffusion, config.compile_mode)
             if self.ema is not None:
