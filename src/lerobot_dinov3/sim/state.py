@@ -11,19 +11,24 @@ def flat_state(env) -> np.ndarray:
     return np.array(env.sim.get_state().flatten(), dtype=np.float64)
 
 
-def set_flat_state(env, state) -> None:
-    """Put the sim into a stored state (the model is unchanged) and recompute its kinematics."""
+def _checked(env, state) -> np.ndarray:
     state = np.asarray(state, dtype=np.float64).reshape(-1)
     expected = env.sim.get_state().flatten().shape[0]
     if state.shape[0] != expected:
         raise ValueError(f"stored state has {state.shape[0]} values, the sim expects {expected}")
-    env.sim.set_state_from_flattened(state)
+    return state
+
+
+def set_flat_state(env, state) -> None:
+    """Put the sim into a stored state (the model is unchanged) and recompute its kinematics."""
+    env.sim.set_state_from_flattened(_checked(env, state))
     env.sim.forward()
 
 
 def restore_state(env, state) -> None:
     """Start an episode from a stored state: robomimic's `reset_to` without a model XML (the XML never
     changes with `hard_reset=False`, so only mjData is replaced), with the controllers aligned to it."""
+    state = _checked(env, state)
     env.sim.reset()
     set_flat_state(env, state)
     align_controllers(env)
