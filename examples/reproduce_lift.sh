@@ -14,7 +14,8 @@
 # Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (resnet18 1200, dinov3_vits16  700), BATCH (32),
 # LR (5e-4), WARMUP (100), LR_SCHEDULE (constant_with_warmup; any diffusers schedule name, e.g. cosine),
 # NOISE_DRAWS (2: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
-# only), SAVE_EVERY.
+# only), SAVE_EVERY, EXTRA_TRAIN_ARGS (more lerobot-train flags, space-separated, e.g. for an ablation:
+# EXTRA_TRAIN_ARGS="--policy.normalization=min_max" or "--policy.dinov3_crop_fit=truncate"; use its own OUT_DIR).
 # Re-evaluate the checkpoint on other seeds with plain lerobot-eval (docs/results/README.md).
 set -euo pipefail
 
@@ -41,6 +42,8 @@ EPISODES=${EPISODES:-50}
 EVAL_EVERY=${EVAL_EVERY:-$STEPS}
 SAVE_EVERY=${SAVE_EVERY:-$(( EVAL_EVERY < STEPS / 4 ? EVAL_EVERY : STEPS / 4 ))}
 
+EXTRA=()
+for flag in ${EXTRA_TRAIN_ARGS:-}; do EXTRA+=("--train-arg=$flag"); done
 HERE=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${VIRTUAL_ENV:-$HERE/.venv}/bin
 export MUJOCO_GL=${MUJOCO_GL:-egl} PYOPENGL_PLATFORM=${PYOPENGL_PLATFORM:-egl} HF_HUB_OFFLINE=${HF_HUB_OFFLINE:-1}
@@ -61,14 +64,14 @@ if [ ! -d "$DATASET" ]; then
   "$BIN/lerobot-dinov3" convert robomimic "$DEMO_FILE" --root "$DATASET" --repo-id "local/lift" --action-space abs
 fi
 
-stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, lr $LR $LR_SCHEDULE, $NOISE_DRAWS noise draws) and evaluate $EPISODES test episodes from seed 100000"
+stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, lr $LR $LR_SCHEDULE, $NOISE_DRAWS noise draws${EXTRA_TRAIN_ARGS:+, $EXTRA_TRAIN_ARGS}) and evaluate $EPISODES test episodes from seed 100000"
 "$BIN/lerobot-dinov3" grid --tasks lift --encoders "$ENCODER" --regimes scratch --dataset "lift=$DATASET" \
   --out "$OUT" --steps "$STEPS" --batch-size "$BATCH" --save-every "$SAVE_EVERY" --eval-every "$EVAL_EVERY" \
   --eval-episodes "$EPISODES" --splits test --eval-batch-size 10 --device cpu \
   --train-arg=--num_workers=2 \
   --train-arg=--policy.optimizer_lr="$LR" --train-arg=--policy.scheduler_warmup_steps="$WARMUP" \
   --train-arg=--policy.scheduler_name="$LR_SCHEDULE" \
-  --train-arg=--policy.noise_draws_per_observation="$NOISE_DRAWS" \
+  --train-arg=--policy.noise_draws_per_observation="$NOISE_DRAWS" "${EXTRA[@]}" \
   --eval-arg=--policy.noise_scheduler_type=DDIM --eval-arg=--policy.num_inference_steps=10
 
 stage "4/4 report"
