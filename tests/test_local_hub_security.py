@@ -259,6 +259,27 @@ def test_a_commit_killed_midway_leaves_the_previous_revision(hub, monkeypatch):
     assert not list((hub.hub.root / "lab" / "model" / ".revisions").glob("*.partial"))
 
 
+def test_a_commit_killed_between_its_history_and_its_head_is_dropped_at_restart(hub, monkeypatch):
+    from lerobot_dinov3.hub import server as local_hub
+
+    head = hub.hub.head("lab/model")
+    commits = hub.hub.commits("lab/model")
+
+    def killed(self, target):
+        raise KeyboardInterrupt("killed")  # after the history entry and the revision, before the head swap
+
+    monkeypatch.setattr(local_hub.Path, "symlink_to", killed)
+    with pytest.raises(KeyboardInterrupt):
+        hub.hub.commit("lab/model", [{"kind": "file", "path": "config.json", "content": b"new"}], "dies")
+    monkeypatch.undo()
+    base = hub.hub.root / "lab" / "model"
+    assert len(hub.hub.commits("lab/model")) == len(commits) + 1  # the history names the commit that never landed
+    restarted = local_hub.LocalHub(hub.hub.root)
+    assert restarted.head("lab/model") == head
+    assert restarted.commits("lab/model") == commits and restarted.commits("lab/model")[-1]["oid"] == head
+    assert sorted(p.name for p in (base / ".revisions").iterdir()) == sorted(c["oid"] for c in commits)
+
+
 # ---- concurrent pushes and a server process killed mid-push ---------------------------------------------
 
 

@@ -108,14 +108,34 @@ class LocalHub:
 
     def _clear_partial_writes(self) -> None:
         """Remove what a killed server left half-written: LFS uploads, revisions being built, head and history
-        files being replaced. None of it is ever served (objects, revisions and the head are read only under
-        their final names); a server is its root's only writer, so at start-up all of it is stale."""
+        files being replaced, a commit recorded but never made the head. None of it is ever served (objects,
+        revisions and the head are read only under their final names); a server is its root's only writer, so
+        at start-up all of it is stale."""
         for partial in (self.root / ".lfs").glob("*.partial"):
             partial.unlink()
         for partial in self.root.glob("*/*/.revisions/*.partial"):
             shutil.rmtree(partial)
         for partial in [*self.root.glob("*/*/.head.partial"), *self.root.glob("*/*/.commits.json.partial")]:
             partial.unlink()
+        for head in self.root.glob("*/*/.head"):
+            self._drop_commits_after_head(head.parent)
+
+    @staticmethod
+    def _drop_commits_after_head(base: Path) -> None:
+        """A commit writes its revision and its history entry before it swaps `.head`; killed in between, the
+        history names a commit that never became the head. Drop such entries and their revisions."""
+        head = Path(os.readlink(base / ".head")).name
+        history = base / ".commits.json"
+        commits = json.loads(history.read_text()) if history.is_file() else []
+        oids = [c["oid"] for c in commits]
+        if head not in oids:
+            return
+        kept = oids[: oids.index(head) + 1]
+        if len(kept) < len(oids):
+            _atomic_write(history, json.dumps(commits[: len(kept)], indent=1))
+        for revision in (base / ".revisions").iterdir():
+            if revision.name not in kept:
+                shutil.rmtree(revision)
 
     # ---- access --------------------------------------------------------------------------------------
 
