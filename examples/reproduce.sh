@@ -1,0 +1,120 @@
+#!/usr/bin/env bash
+# One task from scratch on a 2-core CPU, end to end, with the package's own commands:
+#   scripted demos -> LeRobotDataset (abs actions) -> lerobot-dinov3 grid (lerobot-train + lerobot-eval on
+#   50 test episodes from seeds 100000..) -> lerobot-dinov3 report -> test success with its 95% interval
+#   (and, on Push-T, the coverage score).
+#
+#   examples/reproduce.sh TASK OUT_DIR [ENCODER]    TASK: lift, can, square or pusht
+#                                                    ENCODER: resnet18 (default) or dinov3_vits16
+#   examples/reproduce_lift.sh OUT_DIR [ENCODER]    the same for lift
+#
+# The study's recipe (To 2, Tp 16, Ta 8, random crop, small U-Net, EMA, DDPM-100 training) with only what a
+# 2-hour budget on the slower 2-core machine (AVX2, fp32) needs changed; docs/results/README.md lists each
+# change and why. Precision follows the machine (--policy.precision=auto). Re-running resumes: demos and
+# dataset are reused, the grid resumes training from its last checkpoint and keeps finished evaluations.
+# The final checkpoint lands in OUT_DIR/<task>/<encoder>/scratch/train/checkpoints/last/pretrained_model.
+#
+# Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (resnet18 1200, dinov3_vits16 700), BATCH (32),
+# LR (5e-4), WARMUP (100), LR_SCHEDULE (constant_with_warmup; any diffusers schedule name, e.g. cosine),
+# NOISE_DRAWS (2: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
+# only), SAVE_EVERY, EXTRA_TRAIN_ARGS (more lerobot-train flags, space-separated, e.g. for an ablation:
+# EXTRA_TRAIN_ARGS="--policy.normalization=min_max" or "--policy.dinov3_crop_fit=truncate"; use its own OUT_DIR).
+# Re-evaluate the checkpoint on other seeds with plain lerobot-eval (docs/results/README.md).
+set -euo pipefail
+
+if [ $# -lt 2 ] || [ $# -gt 3 ]; then
+  echo "usage: $0 lift|can|square|pusht OUT_DIR [resnet18|dinov3_vits16]" >&2
+  exit 2
+fi
+TASK=$1
+OUT=$2
+ENCODER=${3:-resnet18}
+case "$TASK" in
+  lift|can|square|pusht) ;;
+  *) echo "$0: TASK must be lift, can, square or pusht, got '$TASK'" >&2; exit 2 ;;
+esac
+case "$ENCODER" in
+  resnet18) DEFAULT_STEPS=1200 ;;
+  dinov3_vits16) DEFAULT_STEPS=700  ;;
+  *) echo "$0: ENCODER must be resnet18 or dinov3_vits16, got '$ENCODER'" >&2; exit 2 ;;
+esac
+DEMOS=${DEMOS:-200}
+DEMO_SEED=${DEMO_SEED:-0}
+STEPS=${STEPS:-$DEFAULT_STEPS}
+BATCH=${BATCH:-32}
+LR=${LR:-5e-4}
+WARMUP=${WARMUP:-100}
+LR_SCHEDULE=${LR_SCHEDULE:-constant_with_warmup}
+NOISE_DRAWS=${NOISE_DRAWS:-2}
+EPISODES=${EPISODES:-50}
+EVAL_EVERY=${EVAL_EVERY:-$STEPS}
+SAVE_EVERY=${SAVE_EVERY:-$(( EVAL_EVERY < STEPS / 4 ? EVAL_EVERY : STEPS / 4 ))}
+
+EXTRA=()
+for flag in ${EXTRA_TRAIN_ARGS:-}; do EXTRA+=("--train-arg=$flag"); done
+HERE=$(cd "$(dirname "$0")/.." && pwd)
+BIN=${VIRTUAL_ENV:-$HERE/.venv}/bin
+export MUJOCO_GL=${MUJOCO_GL:-egl} PYOPENGL_PLATFORM=${PYOPENGL_PLATFORM:-egl} HF_HUB_OFFLINE=${HF_HUB_OFFLINE:-1}
+mkdir -p "$OUT"
+LOG="$OUT/reproduce_${TASK}_${ENCODER}.log"
+stage() { printf '\n=== %s  (%s)\n' "$1" "$(date '+%H:%M:%S')" | tee -a "$LOG"; }
+START=$(date +%s)
+
+DATASET="$OUT/datasets/${TASK}_${DEMOS}_seed${DEMO_SEED}"
+if [ "$TASK" = pusht ]; then
+  DEMO_FILE="$OUT/${TASK}_demos_${DEMOS}_seed${DEMO_SEED}.zarr"
+  if [ ! -d "$DEMO_FILE" ]; then
+    stage "1/4 $DEMOS scripted Push-T demos (seed $DEMO_SEED)"
+    "$BIN/lerobot-dinov3" generate pusht --num-demos "$DEMOS" --workers 2 --seed "$DEMO_SEED" --out "$DEMO_FILE"
+  fi
+  if [ ! -d "$DATASET" ]; then
+    stage "2/4 convert to a LeRobotDataset"
+    "$BIN/lerobot-dinov3" convert pusht "$DEMO_FILE" --root "$DATASET" --repo-id "local/$TASK"
+  fi
+else
+  DEMO_FILE="$OUT/${TASK}_demos_${DEMOS}_seed${DEMO_SEED}.hdf5"
+  if [ ! -f "$DEMO_FILE" ]; then
+    stage "1/4 $DEMOS scripted $TASK demos (seed $DEMO_SEED)"
+    "$BIN/lerobot-dinov3" generate robomimic --task "$TASK" --num-demos "$DEMOS" --workers 2 --seed "$DEMO_SEED" \
+      --out "$DEMO_FILE"
+  fi
+  if [ ! -d "$DATASET" ]; then
+    stage "2/4 convert to a LeRobotDataset with absolute actions"
+    "$BIN/lerobot-dinov3" convert robomimic "$DEMO_FILE" --root "$DATASET" --repo-id "local/$TASK" --action-space abs
+  fi
+fi
+
+stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, lr $LR $LR_SCHEDULE, $NOISE_DRAWS noise draws${EXTRA_TRAIN_ARGS:+, $EXTRA_TRAIN_ARGS}) and evaluate $EPISODES test episodes from seed 100000"
+"$BIN/lerobot-dinov3" grid --tasks "$TASK" --encoders "$ENCODER" --regimes scratch --dataset "$TASK=$DATASET" \
+  --out "$OUT" --steps "$STEPS" --batch-size "$BATCH" --save-every "$SAVE_EVERY" --eval-every "$EVAL_EVERY" \
+  --eval-episodes "$EPISODES" --splits test --eval-batch-size 10 --device cpu \
+  --train-arg=--num_workers=2 \
+  --train-arg=--policy.optimizer_lr="$LR" --train-arg=--policy.scheduler_warmup_steps="$WARMUP" \
+  --train-arg=--policy.scheduler_name="$LR_SCHEDULE" \
+  --train-arg=--policy.noise_draws_per_observation="$NOISE_DRAWS" "${EXTRA[@]}" \
+  --eval-arg=--policy.noise_scheduler_type=DDIM --eval-arg=--policy.num_inference_steps=10
+
+stage "4/4 report"
+"$BIN/lerobot-dinov3" report "$OUT" --out "$OUT/report"
+
+"$BIN/python" - "$OUT" "$TASK" "$ENCODER" "$STEPS" "$(( $(date +%s) - START ))" <<'PY' | tee -a "$LOG"
+import sys
+from pathlib import Path
+
+from lerobot_dinov3.eval_results import find_eval_results
+from lerobot_dinov3.stats import wilson_interval
+from lerobot_dinov3.policy.precision import describe_machine
+
+out, task, encoder, steps, seconds = Path(sys.argv[1]), sys.argv[2], sys.argv[3], int(sys.argv[4]), int(sys.argv[5])
+cell = out / task / encoder / "scratch"
+final = [r for r in find_eval_results(cell) if r.name == f"eval/test_step_{steps:06d}"]
+if not final:
+    sys.exit(f"no test evaluation of step {steps} under {cell / 'eval'}")
+result = final[0]
+low, high = wilson_interval(result.successes, result.n_episodes)
+coverage = f", coverage {result.avg_max_reward:.2f}" if task == "pusht" else ""
+print(f"\n{task}, {encoder} scratch, {steps} steps: test success {result.successes}/{result.n_episodes} = "
+      f"{result.success_rate:.2f} [95% Wilson {low:.2f}, {high:.2f}]{coverage}")
+print(f"checkpoint: {cell / 'train' / 'checkpoints' / 'last' / 'pretrained_model'}")
+print(f"wall-clock: {seconds / 60:.1f} min on {describe_machine()}")
+PY
