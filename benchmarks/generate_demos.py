@@ -75,6 +75,9 @@ def main() -> None:
     parser.add_argument("--skip-throughput", action="store_true")
     args = parser.parse_args()
     task = args.task
+    from lerobot_dinov3.policy.precision import describe_machine
+
+    print(f"# machine: {describe_machine()}", flush=True)
     if not args.skip_rate:
         ok, mean_len, per = success_rate(task, args.seeds)
         how = "rollouts with the 96x96 images" if task == "pusht" else "camera-less rollouts"
