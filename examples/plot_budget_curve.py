@@ -43,7 +43,7 @@ def main(csv_path: Path, png_path: Path) -> None:
     ax.set_xlabel(f"training CPU-hours (2 cores; {'; '.join(cpus)})")
     ax.set_ylabel("test success (50 episodes, 95% Wilson)")
     ax.set_ylim(0, 1.05)
-    ax.set_title("Lift, ResNet-18 from scratch: success against training compute")
+    ax.set_title("Lift from scratch: success against training compute")
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(alpha=0.3)
     fig.tight_layout()
