@@ -83,7 +83,8 @@ def test_the_generator_survives_repeated_kills(tmp_path):
     import zarr
 
     out = tmp_path / "pusht.zarr"
-    argv = ["generate", "pusht", "--num-demos", "3", "--seed", "5", "--out", str(out), "--no-progress"]
+    # Enough demos that the build outlasts the latest kill (max_delay_s) even on an idle machine.
+    argv = ["generate", "pusht", "--num-demos", "10", "--seed", "5", "--out", str(out), "--no-progress"]
     killed = kill_repeatedly(argv, out, random.Random(1), max_delay_s=2.0)
     print(f"generator: {killed} of {KILLS} runs killed mid-build")
     assert killed == KILLS
@@ -94,4 +95,4 @@ def test_the_generator_survives_repeated_kills(tmp_path):
     assert not _builds(out)
     group = zarr.open_group(str(out), mode="r")
     ends = group["meta/episode_ends"][()]
-    assert len(ends) == 3 and len(group["data/img"]) == ends[-1] == len(group["data/action"])
+    assert len(ends) == 10 and len(group["data/img"]) == ends[-1] == len(group["data/action"])
