@@ -396,6 +396,46 @@ def test_finished_evals_are_not_redone(tmp_path, lift_dataset):
     assert len(calls.read_text().splitlines()) == 3  # all finished: nothing is run again
 
 
+def test_a_finished_cell_asked_for_more_steps_trains_on(tmp_path, lift_dataset, monkeypatch):
+    """A run grows across sessions: more steps on a finished cell resume it from its last checkpoint (and
+    keep its evaluations); the same or fewer steps leave it finished."""
+    ran = []
+
+    def fake_train(plan, cell, progress, env):
+        ran.append(("train", cell.status()["status"]))
+        fake_checkpoint(cell, plan.steps[cell.task])
+        return "", ""
+
+    monkeypatch.setattr(grid_runner, "train_cell", fake_train)
+    monkeypatch.setattr(grid_runner, "eval_cell", lambda plan, cell, progress, env: ran.append(("eval",)) or ("", ""))
+    said = []
+    progress = grid_runner.Progress(1, enabled=False)
+    monkeypatch.setattr(progress, "write", said.append)
+
+    def plan_of(steps: int):
+        return plan_for(tmp_path, lift_dataset, "--encoders", "resnet18", "--regimes", "scratch", "--steps",
+                        str(steps), "--save-every", "4", "--eval-every", "4")  # fmt: skip
+
+    plan = plan_of(8)
+    cell = plan.cells[0]
+    last = fake_checkpoint(cell, 4)
+    (last / "pretrained_model" / "train_config.json").write_text(json.dumps({"policy": {"scheduler_name": "cosine"}}))
+    cell.mark_done(steps=4, eval_steps=[4])
+
+    assert grid_runner.run_cell(plan, cell, progress, {}) == C.DONE
+    assert ran == [("train", C.PENDING), ("eval",)]  # reopened before training: a kill now leaves it resumable
+    assert cell.status()["steps"] == 8 and cell.status()["eval_steps"] == [4, 8]
+    assert any("finished earlier with 4 steps; training on to 8" in s for s in said)
+    assert any("(cosine)" in s and "jumps" in s for s in said)  # a step-dependent schedule is called out
+    resume = grid_plan.train_command(plan, cell, cell.checkpoints()[4])
+    assert "--resume=true" in resume and "--steps=8" in resume
+
+    assert grid_runner.run_cell(plan, cell, progress, {}) == "skipped" and len(ran) == 2
+    fewer = plan_of(4)
+    assert grid_runner.run_cell(fewer, fewer.cells[0], progress, {}) == "skipped" and len(ran) == 2
+    assert "finished earlier with 8 steps (asked: 4)" in said[-1] and "delete" in said[-1]
+
+
 def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path):
     cell = C.Cell(tmp_path, "lift", "resnet18", "scratch")
     for step in (2, 4):

@@ -41,6 +41,11 @@ def write_json_atomic(path: Path, data: dict) -> None:
     os.replace(tmp, path)
 
 
+def _in_cell_dir(name: str) -> property:
+    """A fixed file or folder of every cell directory, as a read-only property."""
+    return property(lambda cell: cell.dir / name, doc=f"<cell dir>/{name}")
+
+
 @dataclass(frozen=True)
 class Cell:
     runs_dir: Path
@@ -56,21 +61,10 @@ class Cell:
     def dir(self) -> Path:
         return self.runs_dir / self.task / self.encoder / self.regime
 
-    @property
-    def train_dir(self) -> Path:
-        return self.dir / "train"
-
-    @property
-    def logs_dir(self) -> Path:
-        return self.dir / "logs"
-
-    @property
-    def status_file(self) -> Path:
-        return self.dir / "status.json"
-
-    @property
-    def done_file(self) -> Path:
-        return self.dir / "done.json"
+    train_dir = _in_cell_dir("train")
+    logs_dir = _in_cell_dir("logs")
+    status_file = _in_cell_dir("status.json")
+    done_file = _in_cell_dir("done.json")
 
     def eval_dir(self, split: str, step: int) -> Path:
         return self.dir / "eval" / f"{split}_step_{step:06d}"
@@ -90,6 +84,12 @@ class Cell:
 
     def set_status(self, status: str, message: str = "", **extra) -> None:
         write_json_atomic(self.status_file, {"status": status, "message": message, "time": time.time(), **extra})
+
+    def reopen(self, message: str) -> None:
+        """A finished cell asked to train further: pending again (done.json goes first, so a kill from here
+        on leaves a cell that resumes rather than one that claims to be complete)."""
+        self.done_file.unlink()
+        self.set_status(PENDING, message)
 
     def mark_done(self, **summary) -> None:
         write_json_atomic(self.status_file, {"status": DONE, "message": "", "time": time.time()})

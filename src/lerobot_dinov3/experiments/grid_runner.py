@@ -161,14 +161,46 @@ def prune_training_state(cell: C.Cell) -> None:
                 file.unlink()
 
 
+_STEP_FREE_SCHEDULES = ("constant", "constant_with_warmup")
+
+
+def _extend_finished_cell(plan: Plan, cell: C.Cell, progress: Progress) -> bool:
+    """A finished cell asked for more steps than it has trains on from its last checkpoint (which keeps
+    its optimizer state: pruning spares the last one), so a run can grow across sessions; its finished
+    evaluations are kept. Asked for the same or fewer steps, it stays finished. Returns whether it reopened."""
+    done_steps, asked = cell.status().get("steps"), plan.steps[cell.task]
+    if done_steps is None or done_steps == asked:
+        return False
+    if done_steps > asked:
+        progress.write(f"{cell.name}: finished earlier with {done_steps} steps (asked: {asked}); "
+                       f"delete {cell.dir} to run it again")  # fmt: skip
+        return False
+    message = f"finished earlier with {done_steps} steps; training on to {asked} from its last checkpoint"
+    progress.write(f"{cell.name}: {message}")
+    schedule = _scheduler_name(cell)
+    if schedule is not None and schedule not in _STEP_FREE_SCHEDULES:
+        progress.write(f"{cell.name}: note: its learning-rate schedule ({schedule}) depends on the total steps; "
+                       f"resumed, it follows the {asked}-step schedule from step {done_steps}, so the rate "
+                       "jumps there (constant_with_warmup does not)")  # fmt: skip
+    cell.reopen(message)
+    return True
+
+
+def _scheduler_name(cell: C.Cell) -> str | None:
+    import json
+
+    checkpoints = cell.checkpoints()
+    config = checkpoints[max(checkpoints)] / "pretrained_model" / "train_config.json" if checkpoints else None
+    try:
+        return json.loads(config.read_text())["policy"]["scheduler_name"] if config else None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def run_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> str:
     from lerobot_dinov3.experiments.weights import pretrained_weights_problem
 
-    if cell.is_done():
-        done_steps = cell.status().get("steps")
-        if done_steps is not None and done_steps != plan.steps[cell.task]:
-            progress.write(f"{cell.name}: finished earlier with {done_steps} steps (asked: {plan.steps[cell.task]}); "
-                           f"delete {cell.dir} to run it again")  # fmt: skip
+    if cell.is_done() and not _extend_finished_cell(plan, cell, progress):
         return "skipped"
     cell.dir.mkdir(parents=True, exist_ok=True)
     source = plan.pretrained[cell.encoder] if cell.regime != "scratch" else None
