@@ -142,7 +142,7 @@ def real_lift_dataset(tmp_path_factory) -> Path:
     from lerobot_dinov3.envs.robomimic_env import RobomimicEnv
 
     root = make_robomimic_like_dataset(tmp_path_factory.mktemp("grid_e2e_data") / "lift_tiny", episodes=2, frames=24)
-    env = RobomimicEnv(task="lift", action_space="abs")
+    env = RobomimicEnv(task="lift", action_mode="abs")
     states = {}
     for episode in range(2):
         env.reset(seed=episode)

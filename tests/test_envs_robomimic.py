@@ -1,6 +1,6 @@
 """robomimic envs over robosuite: gym compliance, declared features, abs/delta control, resets, failures.
 
-Simulators are expensive to build (~2-5 s each on 2 cores), so each (task, action_space) env is built
+Simulators are expensive to build (~2-5 s each on 2 cores), so each (task, action_mode) env is built
 once per module and shared.
 """
 
@@ -22,10 +22,10 @@ _ENVS: dict[tuple[str, str], RobomimicEnv] = {}
 
 @pytest.fixture(scope="module")
 def get_env():
-    def get(task: str, action_space: str = "delta") -> RobomimicEnv:
-        key = (task, action_space)
+    def get(task: str, action_mode: str = "delta") -> RobomimicEnv:
+        key = (task, action_mode)
         if key not in _ENVS:
-            _ENVS[key] = RobomimicEnv(task=task, action_space=action_space)
+            _ENVS[key] = RobomimicEnv(task=task, action_mode=action_mode)
         return _ENVS[key]
 
     yield get

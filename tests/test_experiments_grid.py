@@ -57,7 +57,7 @@ def test_plan_budget_and_eval_steps(tmp_path, lift_dataset):
     assert len(plan.cells) == 6  # lift x {dinov3_vits16, resnet18} x 3 regimes
     assert plan.steps["lift"] == 10 and plan.save_every["lift"] == 2
     assert plan.eval_steps["lift"] == [4, 8, 10]  # every 4, and always the final checkpoint
-    assert plan.datasets["lift"].action_space == "abs"
+    assert plan.datasets["lift"].action_mode == "abs"
     # train rows: at most one rollout per stored initial state; test rows: as asked
     assert plan.episodes[("lift", "test")] == 50 and plan.episodes[("lift", "train")] == 2
     # --epochs: steps from the dataset (2 episodes x 24 frames -> 2 x 17 windows), batch 2

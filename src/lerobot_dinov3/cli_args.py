@@ -13,12 +13,21 @@ def add_output_flags(parser: argparse.ArgumentParser, target_flag: str) -> None:
     parser.add_argument("--no-progress", dest="progress", action="store_false", help="no progress bar")
 
 
-def add_format_commands(
-    parser: argparse.ArgumentParser, dest: str, formats: dict[str, tuple[str, str]]
-) -> dict[str, argparse.ArgumentParser]:
-    """One sub-command per file format, from {name: (one-line help, description)}; `args.<dest>` names it."""
+# The two demo file formats `generate` writes and `convert` reads: the real datasets come in them.
+DEMO_FORMATS = {
+    "robomimic": "a robomimic ph hdf5 file (data/demo_*: 20 fps, two 84x84 cameras, 9-d state, 7-d OSC deltas)",
+    "pusht": "Diffusion Policy's Push-T zarr replay buffer (10 fps, one 96x96 camera, 2-d state and action)",
+}
+
+
+def add_format_commands(parser: argparse.ArgumentParser, dest: str, verb: str) -> list[argparse.ArgumentParser]:
+    """One sub-command per demo format (`DEMO_FORMATS` order), described as `<verb> <format>`; `args.<dest>`
+    names the one given."""
     sub = parser.add_subparsers(dest=dest, required=True, metavar="FORMAT")
-    return {name: sub.add_parser(name, help=text, description=about) for name, (text, about) in formats.items()}
+    return [
+        sub.add_parser(name, help=f"{verb} {about}", description=f"{verb.capitalize()} {about}.")
+        for name, about in DEMO_FORMATS.items()
+    ]
 
 
 def add_repeatable(parser, flag: str, metavar: str, help: str) -> None:

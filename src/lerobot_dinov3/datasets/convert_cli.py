@@ -28,13 +28,7 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    formats = add_format_commands(parser, "source_format", {
-        "robomimic": ("robomimic hdf5 (data/demo_*, e.g. lift/ph/image.hdf5)",
-                      "Convert a robomimic hdf5 file (20 fps, two 84x84 cameras, 9-d state)."),
-        "pusht": ("Diffusion Policy Push-T zarr replay buffer (pusht_cchi_v7_replay.zarr)",
-                  "Convert Diffusion Policy's Push-T zarr (10 fps, one 96x96 camera, 2-d state)."),
-    })  # fmt: skip
-    robomimic, pusht = formats["robomimic"], formats["pusht"]
+    robomimic, pusht = add_format_commands(parser, "source_format", "convert")
     robomimic.add_argument("input", help="robomimic .hdf5 file")
     robomimic.add_argument(
         "--action-space",
@@ -54,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     if args.source_format == "robomimic":
         from lerobot_dinov3.datasets.robomimic_source import RobomimicSource
 
-        source = RobomimicSource(args.input, action_space=args.action_space)
+        source = RobomimicSource(args.input, action_mode=args.action_space)
         meta = {"action_space": args.action_space}
     else:
         from lerobot_dinov3.datasets.pusht_source import PushtSource

@@ -54,11 +54,11 @@ def task_for_env(env_name: str) -> str:
 
 
 class RobomimicSource(Source):
-    def __init__(self, path: str | Path, action_space: str = "delta"):
+    def __init__(self, path: str | Path, action_mode: str = "delta"):
         import h5py
 
         self.path = Path(path)
-        self.action_space = action_space
+        self.action_mode = action_mode
         self._converter = None
         if not self.path.exists():
             raise UserError(f"{self.path}: no such file")
@@ -139,8 +139,8 @@ class RobomimicSource(Source):
             total += length
         self.total_frames = total
         self.splits = self._read_masks()
-        self.already_absolute = self.action_space == "abs" and _file_is_absolute(self.env_args)
-        if self.action_space == "delta" and _file_is_absolute(self.env_args):
+        self.already_absolute = self.action_mode == "abs" and _file_is_absolute(self.env_args)
+        if self.action_mode == "delta" and _file_is_absolute(self.env_args):
             raise self._err(
                 "data.attrs['env_args'] controller_configs",
                 "says the actions are absolute (control_delta false); convert with --action-space abs",
@@ -170,7 +170,7 @@ class RobomimicSource(Source):
         return SourceInfo(
             path=str(self.path),
             fps=layout.ROBOMIMIC_FPS,
-            features=layout.robomimic_features(self.action_space),
+            features=layout.robomimic_features(self.action_mode),
             task=task_for_env(self.env_name),
             robot_type=str(robot).lower(),
             num_episodes=len(self.demo_names),
@@ -189,7 +189,7 @@ class RobomimicSource(Source):
             raise self._err(f"data/{name}/{key}", f"unreadable (truncated file?): {err}") from None
 
     def _actions(self, name: str, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        if self.action_space == "delta":
+        if self.action_mode == "delta":
             return actions
         from lerobot_dinov3.datasets import abs_actions
         from lerobot_dinov3.sim.actions import robosuite_to_abs10

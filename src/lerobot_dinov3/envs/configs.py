@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import partial
+from typing import ClassVar
 
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
@@ -62,9 +63,22 @@ def _check_positive(name: str, value: int) -> None:
         raise ValueError(f"--env.{name} must be a positive integer, got {value!r}")
 
 
+class _GymKwargsFromFields:
+    """`gym_kwargs` (what LeRobot and `create_envs` pass to the env's constructor) read from the config's
+    fields: the ones both envs take, plus each env's own table (env keyword -> config field)."""
+
+    _SHARED_GYM_KWARGS = ("episode_length", "init_states_path")
+    _GYM_KWARGS: ClassVar[dict[str, str]] = {}
+
+    @property
+    def gym_kwargs(self) -> dict:
+        names = {**{name: name for name in self._SHARED_GYM_KWARGS}, **self._GYM_KWARGS}
+        return {kwarg: getattr(self, name) for kwarg, name in names.items()}
+
+
 @EnvConfig.register_subclass("robomimic")
 @dataclass
-class RobomimicEnvConfig(EnvConfig):
+class RobomimicEnvConfig(_GymKwargsFromFields, EnvConfig):
     """robosuite Lift / PickPlaceCan / NutAssemblySquare with robomimic's observations.
 
     task: one of lift|can|square, or a comma-separated list evaluated one after the other (one suite per
@@ -73,12 +87,15 @@ class RobomimicEnvConfig(EnvConfig):
 
     task: str = "lift"
     fps: int = layout.ROBOMIMIC_FPS
-    action_space: str = "delta"  # delta: 7-d OSC delta (robomimic ph); abs: 10-d pos + rotation_6d + gripper
+    # The flag's name; the env calls it `action_mode` (its `action_space` is the gym Box). delta: 7-d OSC
+    # delta (robomimic ph); abs: 10-d position + rotation_6d + gripper.
+    action_space: str = "delta"
     episode_length: int = layout.ROBOMIMIC_MAX_STEPS
     render: str = "fast"  # sim/render.py; must match how the training demos were rendered
     init_states_path: str | None = None  # dataset root or .npz with episode_<i> states ("train" rows)
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
+    _GYM_KWARGS: ClassVar[dict[str, str]] = {"action_mode": "action_space", "render_setting": "render"}
 
     def __post_init__(self):
         tasks = self.tasks
@@ -110,15 +127,6 @@ class RobomimicEnvConfig(EnvConfig):
     def tasks(self) -> list[str]:
         return [t.strip() for t in str(self.task).split(",") if t.strip()]
 
-    @property
-    def gym_kwargs(self) -> dict:
-        return {
-            "action_space": self.action_space,
-            "episode_length": self.episode_length,
-            "render_setting": self.render,
-            "init_states_path": self.init_states_path,
-        }
-
     def create_envs(self, n_envs: int, use_async_envs: bool = False):
         from lerobot_dinov3.envs.robomimic_env import make_robomimic_env
         from lerobot_dinov3.envs.vector import build_vector_env
@@ -138,7 +146,7 @@ class RobomimicEnvConfig(EnvConfig):
 
 @EnvConfig.register_subclass("pusht_dp")
 @dataclass
-class PushtDPEnvConfig(EnvConfig):
+class PushtDPEnvConfig(_GymKwargsFromFields, EnvConfig):
     """gym-pusht under Diffusion Policy's protocol: 96x96 image, 2-d agent position, absolute 2-d actions,
     300 steps, success at coverage > 0.95, DP score (max clip(coverage/0.95)) as reward/`info["score"]`."""
 
@@ -149,6 +157,7 @@ class PushtDPEnvConfig(EnvConfig):
     init_states_path: str | None = None  # dataset root or .npz with 5-d episode_<i> states ("train" rows)
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
+    _GYM_KWARGS: ClassVar[dict[str, str]] = {"visualization_size": "visualization_size"}
 
     def __post_init__(self):
         if self.task != "PushT-v0":
@@ -162,14 +171,6 @@ class PushtDPEnvConfig(EnvConfig):
         keys = pusht_env_keys()
         self.features = _policy_features(layout.pusht_features(), keys)
         self.features_map = dict(keys)
-
-    @property
-    def gym_kwargs(self) -> dict:
-        return {
-            "episode_length": self.episode_length,
-            "visualization_size": self.visualization_size,
-            "init_states_path": self.init_states_path,
-        }
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False):
         from lerobot_dinov3.envs.pusht_env import make_pusht_env

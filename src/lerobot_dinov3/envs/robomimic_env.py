@@ -55,17 +55,17 @@ class RobomimicEnv(LatchedEpisodeEnd):
     def __init__(
         self,
         task: str = "lift",
-        action_space: str = "delta",
+        action_mode: str = "delta",
         episode_length: int = ROBOMIMIC_MAX_STEPS,
         render_setting: str = "fast",
         init_states_path: str | None = None,
         camera_size: int = ROBOMIMIC_IMAGE_SIZE,
     ):
         super().__init__()
-        check_task(task, action_space)
+        check_task(task, action_mode)
         self.task = task
         self.task_description = ROBOMIMIC_TASK_DESCRIPTIONS[task]
-        self.action_mode = action_space
+        self.action_mode = action_mode
         self._max_episode_steps = int(episode_length)
         self.render_setting = render_setting
         self.render_mode = "rgb_array"
@@ -76,7 +76,7 @@ class RobomimicEnv(LatchedEpisodeEnd):
             _, self._init_states = load_init_states(init_states_path)
 
         self.observation_space = robomimic_observation_space(camera_size)
-        self.action_space = robomimic_action_space(action_space)
+        self.action_space = robomimic_action_space(action_mode)
 
         self._env = None  # robosuite env, created lazily
         self._t = 0
@@ -195,8 +195,8 @@ def robomimic_observation_space(camera_size: int = ROBOMIMIC_IMAGE_SIZE) -> spac
     )
 
 
-def robomimic_action_space(action_space: str) -> spaces.Box:
-    if action_space == "delta":
+def robomimic_action_space(action_mode: str) -> spaces.Box:
+    if action_mode == "delta":
         return spaces.Box(-1.0, 1.0, (ROBOMIMIC_ACTION_DIMS["delta"],), dtype=np.float32)
     low = np.array([-ABS_POSITION_BOUND] * 3 + [-1.0] * 6 + [-1.0], dtype=np.float32)
     return spaces.Box(low, -low, dtype=np.float32)

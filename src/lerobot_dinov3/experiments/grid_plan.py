@@ -43,7 +43,7 @@ class DatasetInfo:
     root: Path
     episodes: int
     frames: int
-    action_space: str | None  # robomimic: delta/abs from the action dimension
+    action_mode: str | None  # robomimic: delta/abs from the action dimension
     init_states: int  # stored initial states (0 if none)
 
     @property
@@ -70,13 +70,13 @@ def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInf
     missing = [k for k in images if k not in features]
     if missing:
         raise UserError(f"{task}: dataset {root} lacks {', '.join(missing)}; is it a {task} dataset?")
-    action_space = None
+    action_mode = None
     action_dim = int(features.get(layout.ACTION_KEY, {}).get("shape", [0])[0])
     if spec.env_type == "robomimic":
         by_dim = {d: name for name, d in layout.ROBOMIMIC_ACTION_DIMS.items()}
         if action_dim not in by_dim:
             raise UserError(f"{task}: dataset {root} has {action_dim}-d actions; expected 7 (delta) or 10 (abs)")
-        action_space = by_dim[action_dim]
+        action_mode = by_dim[action_dim]
     n_states = 0
     states_path = root / "meta" / "init_states.npz"
     if states_path.is_file():
@@ -91,7 +91,7 @@ def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInf
         raise UserError(f"{task}: {root} has no meta/init_states.npz, needed for the train rows (rollouts from "
                         "the dataset's initial states); re-convert it with `lerobot-dinov3 convert`, or pass "
                         "--splits test")  # fmt: skip
-    return DatasetInfo(task, root, int(info["total_episodes"]), int(info["total_frames"]), action_space, n_states)
+    return DatasetInfo(task, root, int(info["total_episodes"]), int(info["total_frames"]), action_mode, n_states)
 
 
 @dataclass
@@ -226,8 +226,8 @@ def train_command(plan: Plan, cell: C.Cell, resume_from: Path | None) -> list[st
         f"--save_freq={plan.save_every[cell.task]}",
         f"--batch_size={plan.args.batch_size}",
     ]
-    if ds.action_space is not None:
-        cmd.append(f"--env.action_space={ds.action_space}")
+    if ds.action_mode is not None:
+        cmd.append(f"--env.action_space={ds.action_mode}")
     if cell.regime != "scratch":
         cmd.append(f"--policy.pretrained_encoder={plan.pretrained[cell.encoder]}")
     if plan.args.device:
@@ -245,8 +245,8 @@ def eval_command(plan: Plan, cell: C.Cell, checkpoint: Path, split: str, out: Pa
     ]
     if spec.env_task is not None:
         cmd.append(f"--env.task={spec.env_task}")
-    if ds.action_space is not None:
-        cmd.append(f"--env.action_space={ds.action_space}")
+    if ds.action_mode is not None:
+        cmd.append(f"--env.action_space={ds.action_mode}")
     if split == "test":
         cmd.append(f"--seed={study.TEST_START_SEED}")
     else:
@@ -264,7 +264,7 @@ def print_plan(plan: Plan) -> None:
     import shlex
 
     for task, ds in plan.datasets.items():
-        print(f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_space or '-'}, "
+        print(f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_mode or '-'}, "
               f"{ds.init_states} initial states) -> {plan.steps[task]} steps, checkpoints every "
               f"{plan.save_every[task]}, evaluated at {plan.eval_steps[task]}")  # fmt: skip
     for cell in plan.cells:

@@ -222,7 +222,7 @@ def run_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> str:
     cell.mark_done(
         steps=plan.steps[cell.task], eval_steps=plan.eval_steps[cell.task], splits=plan.splits,
         episodes={s: plan.episodes[(cell.task, s)] for s in plan.splits}, dataset=str(ds.root),
-        dataset_episodes=ds.episodes, action_space=ds.action_space, pretrained=source,
+        dataset_episodes=ds.episodes, action_space=ds.action_mode, pretrained=source,
     )  # fmt: skip
     return C.DONE
 

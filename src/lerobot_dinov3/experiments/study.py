@@ -34,7 +34,7 @@ class TaskSpec:
     env_task: str | None  # --env.task (None: the env's only task)
     image_size: int  # dataset/env image side in pixels
     crop: int  # random crop at train time, centre crop at eval (Diffusion Policy)
-    action_space: str | None  # robomimic: abs (the appendix's 10-d action); None: the env has one
+    action_mode: str | None  # robomimic: abs (the appendix's 10-d action); None: the env has one
     reference_episodes: int  # size of the study's dataset, to turn epochs into steps in the configs
     reference_frames: int
 

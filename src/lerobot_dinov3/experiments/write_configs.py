@@ -39,8 +39,8 @@ def train_config(task: str, encoder: str, regime: str) -> dict:
     env: dict = {"type": spec.env_type}
     if spec.env_task is not None:
         env["task"] = spec.env_task
-    if spec.action_space is not None:
-        env["action_space"] = spec.action_space
+    if spec.action_mode is not None:
+        env["action_space"] = spec.action_mode
     return {
         # The converted dataset: pass --dataset.root=<dir written by `lerobot-dinov3 convert`>.
         "dataset": {"repo_id": f"local/{task}", "root": None, "video_backend": "pyav", "use_imagenet_stats": True},

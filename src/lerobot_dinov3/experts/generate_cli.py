@@ -27,14 +27,8 @@ def _add_common(parser: argparse.ArgumentParser) -> None:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    formats = add_format_commands(parser, "target_format", {
-        "robomimic": ("robosuite Lift / Can / Square demos as a robomimic ph hdf5",
-                      "Scripted robosuite demos (delta OSC_POSE, two 84x84 cameras) as a robomimic hdf5 file."),
-        "pusht": ("Push-T demos as Diffusion Policy's zarr replay buffer",
-                  "Scripted Push-T demos (absolute 2-d targets, 96x96 images) as a DP replay-buffer zarr."),
-    })  # fmt: skip
-    robomimic, pusht = formats["robomimic"], formats["pusht"]
-    robomimic.add_argument("--task", required=True, choices=list(ROBOMIMIC_TASKS))
+    robomimic, pusht = add_format_commands(parser, "target_format", "write scripted demos as")
+    robomimic.add_argument("--task", required=True, choices=list(ROBOMIMIC_TASKS), help="robosuite task")
     robomimic.add_argument("--out", required=True, help="output .hdf5 file")
     _add_common(robomimic)
     pusht.add_argument("--out", required=True, help="output .zarr directory")

@@ -33,20 +33,20 @@ _REPLAY_OVERRIDES = {
 }
 
 
-def check_task(task: str, action_space: str = "delta") -> None:
+def check_task(task: str, action_mode: str = "delta") -> None:
     if task not in ROBOMIMIC_TASKS:
         raise ValueError(f"unknown robomimic task {task!r}; valid tasks: {', '.join(ROBOMIMIC_TASKS)}")
-    if action_space not in ROBOMIMIC_ACTION_DIMS:
-        raise ValueError(f"unknown action_space {action_space!r}; valid: {', '.join(ROBOMIMIC_ACTION_DIMS)}")
+    if action_mode not in ROBOMIMIC_ACTION_DIMS:
+        raise ValueError(f"unknown action_mode {action_mode!r}; valid: {', '.join(ROBOMIMIC_ACTION_DIMS)}")
 
 
-def controller_config(action_space: str = "delta") -> dict:
+def controller_config(action_mode: str = "delta") -> dict:
     """Panda OSC_POSE with robomimic's gains (robosuite's default_panda.json). "abs" takes world-frame goal
     poses: with the default "base" input frame a world-frame target lands ~1 m off."""
     from robosuite import load_composite_controller_config
 
     config = load_composite_controller_config(controller="BASIC", robot=ROBOT)
-    if action_space == "abs":
+    if action_mode == "abs":
         arm = config["body_parts"]["right"]
         arm["input_type"] = "absolute"
         arm["input_ref_frame"] = "world"
@@ -54,7 +54,7 @@ def controller_config(action_space: str = "delta") -> dict:
 
 
 def env_kwargs(
-    task: str, action_space: str = "delta", camera_size: int = ROBOMIMIC_IMAGE_SIZE, use_cameras: bool = True
+    task: str, action_mode: str = "delta", camera_size: int = ROBOMIMIC_IMAGE_SIZE, use_cameras: bool = True
 ) -> dict:
     """`robosuite.make` kwargs for a robomimic task as evaluation and demo generation need it.
 
@@ -62,11 +62,11 @@ def env_kwargs(
     (a hard reset recompiles the XML and rebuilds the GL context on every reset, which is slow, and would
     drop the render setting).
     """
-    check_task(task, action_space)
+    check_task(task, action_mode)
     return {
         "env_name": ROBOMIMIC_TASKS[task],
         "robots": [ROBOT],
-        "controller_configs": controller_config(action_space),
+        "controller_configs": controller_config(action_mode),
         "has_renderer": False,
         "has_offscreen_renderer": use_cameras,
         "use_camera_obs": use_cameras,
@@ -85,13 +85,13 @@ def env_kwargs(
 
 def make_robosuite_env(
     task: str,
-    action_space: str = "delta",
+    action_mode: str = "delta",
     render: str = "fast",
     camera_size: int = ROBOMIMIC_IMAGE_SIZE,
     use_cameras: bool = True,
 ):
     """The raw robosuite env, images in the "opencv" convention (= robomimic's vertical flip)."""
-    kwargs = env_kwargs(task, action_space, camera_size, use_cameras)
+    kwargs = env_kwargs(task, action_mode, camera_size, use_cameras)
     import robosuite
     import robosuite.macros as macros
 
