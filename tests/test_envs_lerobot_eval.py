@@ -2,7 +2,8 @@
 
 Four runs: robomimic lift,can,square (one suite per task) sync with delta actions and async
 (`--eval.batch_size=2 --eval.use_async_envs=true`, forkserver workers) with abs actions, and pusht_dp
-sync and async. Each evaluates 2 episodes per task with a short `--env.episode_length` and must write
+sync and async. A fifth evaluates the policy an earlier `main` wrote (test_written_by_earlier_main.py) from
+the initial states of the dataset it wrote ("train" rows). Each evaluates 2 episodes per task with a short `--env.episode_length` and must write
 eval_info.json (with pc_success) and one video per episode. The four subprocesses are started together by
 a module fixture and run concurrently, because each spends most of its time importing torch/LeRobot and
 building simulators.
@@ -16,6 +17,8 @@ from pathlib import Path
 import pytest
 
 from conftest import lerobot_script, run_concurrently
+from test_written_by_earlier_main import DATASET as EARLIER_DATASET
+from test_written_by_earlier_main import POLICY as EARLIER_POLICY
 from tiny_policy import save_tiny_policy
 
 pytestmark = pytest.mark.slow
@@ -29,6 +32,7 @@ RUNS = {
     "robomimic_async": dict(env="robomimic", action_space="abs", batch_size=2, use_async=True),
     "pusht_sync": dict(env="pusht_dp", batch_size=1, use_async=False),
     "pusht_async": dict(env="pusht_dp", batch_size=2, use_async=True),
+    "written_by_c89249e": dict(env="robomimic", action_space="abs", batch_size=1, use_async=False),
 }
 
 
@@ -49,7 +53,10 @@ def eval_runs(tmp_path_factory):
     commands = {}
     for name, run in RUNS.items():
         args = [lerobot_script("lerobot-eval"), f"--env.type={run['env']}", f"--env.episode_length={EPISODE_LENGTH}"]
-        if run["env"] == "robomimic":
+        if name == "written_by_c89249e":
+            args += [f"--policy.path={EARLIER_POLICY}", "--env.task=lift", "--env.action_space=abs",
+                     f"--env.init_states_path={EARLIER_DATASET}", "--seed=0"]  # fmt: skip
+        elif run["env"] == "robomimic":
             args += [f"--policy.path={policies[run['action_space']]}", f"--env.task={','.join(ROBOMIMIC_TASKS)}",
                      f"--env.action_space={run['action_space']}"]  # fmt: skip
         else:
@@ -84,6 +91,10 @@ def _check(result, suites: list[str]):
 @pytest.mark.parametrize("name", ["robomimic_sync", "robomimic_async"])
 def test_lerobot_eval_robomimic(eval_runs, name):
     _check(eval_runs[name], [f"robomimic_{task}" for task in ROBOMIMIC_TASKS])
+
+
+def test_lerobot_eval_of_a_policy_written_by_an_earlier_main(eval_runs):
+    _check(eval_runs["written_by_c89249e"], ["robomimic_lift"])
 
 
 @pytest.mark.parametrize("name", ["pusht_sync", "pusht_async"])
