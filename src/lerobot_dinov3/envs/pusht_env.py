@@ -23,11 +23,11 @@ import logging
 from typing import Any
 
 import gym_pusht  # noqa: F401  (registers gym_pusht/* in whichever process imports this module)
+import gymnasium as gym
 import numpy as np
 from gym_pusht.envs.pusht import PushTEnv
 from gymnasium import spaces
 
-from lerobot_dinov3.envs.episode_end import LatchedEpisodeEnd
 from lerobot_dinov3.envs.init_states import load_init_states, requested_init_state
 from lerobot_dinov3.features import (
     PUSHT_ACTION_DIM,
@@ -60,7 +60,7 @@ def dp_initial_state(seed: int) -> np.ndarray:
     )
 
 
-class PushtDPEnv(LatchedEpisodeEnd):
+class PushtDPEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": PUSHT_FPS}
 
     def __init__(
@@ -114,12 +114,11 @@ class PushtDPEnv(LatchedEpisodeEnd):
         self.initial_state = state
         self._t = 0
         self._score = 0.0
-        self._start_episode()
         self._obs = self._format_obs(raw)
         info.update(is_success=False, coverage=self._coverage(), score=0.0)
         return self._obs, info
 
-    def _step(self, action):
+    def step(self, action):
         action = np.asarray(action, dtype=np.float64).reshape(-1)
         if action.shape != (PUSHT_ACTION_DIM,):
             raise ValueError(f"expected a {PUSHT_ACTION_DIM}-d action, got shape {action.shape}")

@@ -19,10 +19,10 @@ from __future__ import annotations
 import logging
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lerobot_dinov3.envs.episode_end import LatchedEpisodeEnd
 from lerobot_dinov3.envs.init_states import load_init_states, requested_init_state
 from lerobot_dinov3.features import (
     ROBOMIMIC_ACTION_DIMS,
@@ -47,7 +47,7 @@ logger = logging.getLogger(__name__)
 ABS_POSITION_BOUND = 2.0
 
 
-class RobomimicEnv(LatchedEpisodeEnd):
+class RobomimicEnv(gym.Env):
     """One robomimic task; the robosuite sim is built on the first reset (inside the worker process)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": ROBOMIMIC_FPS}
@@ -128,13 +128,12 @@ class RobomimicEnv(LatchedEpisodeEnd):
         ensure_render_setting(env.sim, self.render_setting)
         raw = env._get_observations(force_update=True)
         self._t = 0
-        self._start_episode()
         self._health.reset(env.sim)
         self._obs = self._format_obs(raw)
         info["is_success"] = False
         return self._obs, info
 
-    def _step(self, action):
+    def step(self, action):
         action = np.asarray(action, dtype=np.float64).reshape(-1)
         if action.shape[0] != self.action_space.shape[0]:
             raise ValueError(f"expected a {self.action_space.shape[0]}-d action, got shape {action.shape}")
