@@ -19,7 +19,7 @@ from conftest import lerobot_script, run_concurrently, subprocess_env
 from lerobot_dinov3 import features as layout
 
 ROBOMIMIC_TASKS = ("lift", "can", "square")
-STATE_DIMS = {"lift": 32, "can": 71, "square": 45}
+STATE_DIMS = layout.ROBOMIMIC_INIT_STATE_SIZES  # pinned here against the real simulators
 OBJECT_DIMS = {"lift": 10, "can": 14, "square": 14}
 LOWDIM = {
     "robot0_eef_pos": 3, "robot0_eef_quat": 4, "robot0_eef_quat_site": 4, "robot0_gripper_qpos": 2,

@@ -1,6 +1,6 @@
 """Write an output (file or directory) under a temporary name beside its target; rename only on success.
 
-Converting a 2.5 GB hdf5 or generating 200 demos takes minutes. If the run fails half-way or is
+Converting a robomimic image file (gigabytes) or generating hundreds of demos takes minutes. If the run fails half-way or is
 interrupted (Ctrl-C, or SIGTERM from a scheduler), a half-written dataset or demo file under the target
 name would later load as if it were complete. Building beside the target (same filesystem, so the final
 rename is atomic) means the target name only ever holds a finished output, and every failure path -

@@ -24,16 +24,32 @@ ROBOMIMIC_CAMERAS = {
 ROBOMIMIC_STATE_KEYS = ("robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos")
 ROBOMIMIC_STATE_DIM = 9
 
-ROBOMIMIC_STATE_NAMES = ("eef_pos_x", "eef_pos_y", "eef_pos_z", "eef_quat_x", "eef_quat_y", "eef_quat_z",
-                         "eef_quat_w", "gripper_qpos_left", "gripper_qpos_right")  # fmt: skip
+ROBOMIMIC_STATE_NAMES = (
+    "eef_pos_x",
+    "eef_pos_y",
+    "eef_pos_z",
+    "eef_quat_x",
+    "eef_quat_y",
+    "eef_quat_z",
+    "eef_quat_w",
+    "gripper_qpos_left",
+    "gripper_qpos_right",
+)
 
 # delta: robomimic ph's 7-d OSC_POSE delta [dpos(3), axis-angle(3), gripper]
 # abs:   Diffusion Policy's 10-d absolute action [pos(3), rotation_6d(6), gripper]
 ROBOMIMIC_ACTION_NAMES = {
-    "delta": ("delta_pos_x", "delta_pos_y", "delta_pos_z", "delta_rot_x", "delta_rot_y", "delta_rot_z",
-              "gripper_command"),
+    "delta": (
+        "delta_pos_x",
+        "delta_pos_y",
+        "delta_pos_z",
+        "delta_rot_x",
+        "delta_rot_y",
+        "delta_rot_z",
+        "gripper_command",
+    ),
     "abs": ("pos_x", "pos_y", "pos_z", *(f"rot6d_{i}" for i in range(6)), "gripper_command"),
-}  # fmt: skip
+}
 ROBOMIMIC_ACTION_DIMS = {space: len(names) for space, names in ROBOMIMIC_ACTION_NAMES.items()}
 
 # Dimensions Diffusion Policy leaves unnormalized on robomimic data (`get_normalizer` with
@@ -67,18 +83,23 @@ PUSHT_TASK_DESCRIPTION = "push the T-shaped block onto the T-shaped target"
 STATE_KEY = "observation.state"
 ACTION_KEY = "action"
 
+# Widths of the initial states in meta/init_states.npz: robosuite's flattened MuJoCo state (time, qpos,
+# qvel) per robomimic task; Push-T's [agent_x, agent_y, block_x, block_y, block_angle].
+ROBOMIMIC_INIT_STATE_SIZES = {"lift": 32, "can": 71, "square": 45}
+PUSHT_INIT_STATE_SIZE = 5
 
-def robomimic_features(action_space: str = "delta") -> dict[str, dict]:
+
+def robomimic_features(action_mode: str = "delta") -> dict[str, dict]:
     """LeRobotDataset feature spec (HWC images) for a robomimic task."""
-    if action_space not in ROBOMIMIC_ACTION_DIMS:
-        raise ValueError(f"action_space must be one of {sorted(ROBOMIMIC_ACTION_DIMS)}, got {action_space!r}")
+    if action_mode not in ROBOMIMIC_ACTION_DIMS:
+        raise ValueError(f"action_mode must be one of {sorted(ROBOMIMIC_ACTION_DIMS)}, got {action_mode!r}")
     size = ROBOMIMIC_IMAGE_SIZE
     features = {
         key: {"dtype": "video", "shape": (size, size, 3), "names": ["height", "width", "channels"]}
         for key in ROBOMIMIC_CAMERAS.values()
     }
     features[STATE_KEY] = {"dtype": "float32", "shape": (ROBOMIMIC_STATE_DIM,), "names": list(ROBOMIMIC_STATE_NAMES)}
-    names = list(ROBOMIMIC_ACTION_NAMES[action_space])
+    names = list(ROBOMIMIC_ACTION_NAMES[action_mode])
     features[ACTION_KEY] = {"dtype": "float32", "shape": (len(names),), "names": names}
     return features
 

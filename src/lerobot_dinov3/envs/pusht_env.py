@@ -2,7 +2,7 @@
 
 Differences from LeRobot's built-in `pusht` env, and why:
 - 96x96 `pixels` really are 96x96 (the built-in config declares 384 but the env renders 96).
-- Seeds follow DP's PushT env: the initial state is drawn from `np.random.RandomState(seed)` in DP's order
+- Seeds follow DP's Push-T env: the initial state is drawn from `np.random.RandomState(seed)` in DP's order
   and ranges (agent x/y in [50, 450), block x/y in [100, 400), angle `randn*2pi - pi`), then set with the
   legacy block-position-before-angle order that gym-pusht keeps. So seed 100000+k is DP's k-th test
   episode; gym-pusht's own `reset(seed)` draws from a PCG64 generator instead and would give other states.
@@ -33,6 +33,7 @@ from lerobot_dinov3.features import (
     PUSHT_ACTION_DIM,
     PUSHT_FPS,
     PUSHT_IMAGE_SIZE,
+    PUSHT_INIT_STATE_SIZE,
     PUSHT_MAX_STEPS,
     PUSHT_STATE_DIM,
     PUSHT_SUCCESS_COVERAGE,
@@ -46,7 +47,7 @@ PUSHT_WINDOW = 512.0  # pymunk world size in pixels; actions and agent_pos are i
 
 
 def dp_initial_state(seed: int) -> np.ndarray:
-    """Diffusion Policy's PushT initial state for `seed`: [agent_x, agent_y, block_x, block_y, block_angle]."""
+    """Diffusion Policy's Push-T initial state for `seed`: [agent_x, agent_y, block_x, block_y, block_angle]."""
     rs = np.random.RandomState(seed=seed)
     return np.array(
         [
@@ -106,9 +107,9 @@ class PushtDPEnv(gym.Env):
             # Unseeded resets (gymnasium autoreset) continue this env's own RNG stream.
             state = dp_initial_state(int(seed) if seed is not None else int(self.np_random.integers(2**31)))
         state = np.asarray(state, dtype=np.float64).reshape(-1)
-        if state.shape != (5,):
+        if state.shape != (PUSHT_INIT_STATE_SIZE,):
             raise ValueError(
-                f"a Push-T state has 5 values [agent_x, agent_y, block_x, block_y, angle], got {state.shape}"
+                f"a Push-T state has {PUSHT_INIT_STATE_SIZE} values [agent_x, agent_y, block_x, block_y, angle], got {state.shape}"
             )
         raw, _ = self._env.reset(options={"reset_to_state": state})
         self.initial_state = state

@@ -36,7 +36,7 @@ def build_vector_env(
 
     `preload`: modules the forkserver server imports once before forking workers (only honoured if it
     has not started yet). Every worker otherwise re-imports torch, LeRobot and the simulator (seconds of
-    CPU each on a 2-core machine, and a 3-task robomimic eval starts 3 x batch_size workers). Importing is
+    CPU each, and a 3-task robomimic eval starts 3 x batch_size workers). Importing is
     safe there: no simulator or GL context is created at import time.
     """
     if n_envs < 1:

@@ -39,9 +39,13 @@ from lerobot_dinov3.experiments.grid_runner import BUSY, Progress, run_locked_ce
 def add_arguments(parser) -> None:
     from lerobot_dinov3.experiments import grid_jobs
 
-    parser.add_argument("--status", type=Path, metavar="RUNS_DIR",
-                        help="print every cell's state under RUNS_DIR (pending, running with its job, done, "
-                        "failed with the reason and log) and exit")  # fmt: skip
+    parser.add_argument(
+        "--status",
+        type=Path,
+        metavar="RUNS_DIR",
+        help="print every cell's state under RUNS_DIR (pending, running with its job, done, "
+        "failed with the reason and log) and exit",
+    )
     parser.add_argument("--tasks", default=",".join(study.TASKS), help="comma list of %(default)s")
     parser.add_argument("--encoders", default="dinov3_vits16,resnet18", help="comma list (default %(default)s)")
     parser.add_argument("--regimes", default=",".join(study.REGIMES), help="comma list (default %(default)s)")
@@ -60,32 +64,53 @@ def add_arguments(parser) -> None:
         "--batch-size", type=int, default=study.BATCH_SIZE, help="default %(default)s (16 x 2 accumulation)"
     )
     parser.add_argument("--save-every", type=int, help="checkpoint interval in steps (default: a fifth of the steps)")
-    parser.add_argument("--eval-every", type=int, help="evaluate every N steps, a multiple of --save-every "
-                        "(default: every checkpoint); the final checkpoint is always evaluated")  # fmt: skip
+    parser.add_argument(
+        "--eval-every",
+        type=int,
+        help="evaluate every N steps, a multiple of --save-every "
+        "(default: every checkpoint); the final checkpoint is always evaluated",
+    )
     parser.add_argument("--eval-episodes", type=int, default=50, help="test rollouts per checkpoint (default 50)")
-    parser.add_argument("--train-episodes", type=int,
-                        help="train rollouts per checkpoint (default: --eval-episodes, at most one per stored "
-                        "initial state)")  # fmt: skip
+    parser.add_argument(
+        "--train-episodes",
+        type=int,
+        help="train rollouts per checkpoint (default: --eval-episodes, at most one per stored initial state)",
+    )
     parser.add_argument("--splits", default="test,train", help="which rows to evaluate (default %(default)s)")
     parser.add_argument("--eval-batch-size", type=int, default=0, help="parallel envs per lerobot-eval (0: auto)")
     parser.add_argument("--device", help="--policy.device for training and evaluation (default: LeRobot's choice)")
-    add_repeatable(parser, "--pretrained", "ENCODER=SOURCE", "pretrained weights for frozen/finetune cells: a Hub "
-                   "id or local directory (default: torchvision ImageNet-1k for resnet18, the gated facebook/dinov3 "
-                   "repo)")  # fmt: skip
-    add_repeatable(parser, "--train-arg", "FLAG", "extra lerobot-train flag, written with '=': "
-                   "--train-arg=--num_workers=8")  # fmt: skip
+    add_repeatable(
+        parser,
+        "--pretrained",
+        "ENCODER=SOURCE",
+        "pretrained weights for frozen/finetune cells: a Hub "
+        "id or local directory (default: torchvision ImageNet-1k for resnet18, the gated facebook/dinov3 "
+        "repo)",
+    )
+    add_repeatable(
+        parser, "--train-arg", "FLAG", "extra lerobot-train flag, written with '=': --train-arg=--num_workers=8"
+    )
     add_repeatable(parser, "--eval-arg", "FLAG", "extra lerobot-eval flag: --eval-arg=--policy.num_inference_steps=10")
-    parser.add_argument("--prune-training-state", action="store_true",
-                        help="when a cell is done, delete the optimizer/scheduler/RNG state of all but its final "
-                        "checkpoint (about 2/3 of each checkpoint; only the latest is ever resumed from)")  # fmt: skip
+    parser.add_argument(
+        "--prune-training-state",
+        action="store_true",
+        help="when a cell is done, delete the optimizer/scheduler/RNG state of all but its final "
+        "checkpoint (about 2/3 of each checkpoint; only the latest is ever resumed from)",
+    )
     parser.add_argument("--config-dir", type=Path, help="use these <task>_<encoder>_<regime>.json files instead")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--processes", type=int, default=1,
-                        help="train each cell on N processes (accelerate launch, DDP: one per GPU; gloo on CPU); "
-                        "the batch size is per process")  # fmt: skip
-    parser.add_argument("--dry-run", action="store_true",
-                        help="print the plan and the first commands (with --launcher slurm, the sbatch script); "
-                        "run nothing")  # fmt: skip
+    parser.add_argument(
+        "--processes",
+        type=int,
+        default=1,
+        help="train each cell on N processes (accelerate launch, DDP: one per GPU; gloo on CPU); "
+        "the batch size is per process",
+    )
+    parser.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the plan and the first commands (with --launcher slurm, the sbatch script); run nothing",
+    )
     grid_jobs.add_arguments(parser)
 
 
@@ -120,8 +145,10 @@ def run(args) -> int:
             jobs = grid_jobs.submit(plan, args, progress.write)
             if args.launcher == "slurm" and not args.wait:
                 progress.close()
-                print(f"grid: {len(jobs)} job(s) submitted; where they stand: lerobot-dinov3 grid --status "
-                      f"{plan.runs_dir}")  # fmt: skip
+                print(
+                    f"grid: {len(jobs)} job(s) submitted; where they stand: lerobot-dinov3 grid --status "
+                    f"{plan.runs_dir}"
+                )
                 return 0
             if progress.bar is not None:
                 progress.bar.reset(total=len(jobs))  # the bar counts this call's jobs
@@ -139,8 +166,10 @@ def run(args) -> int:
     order = (C.DONE, "skipped", BUSY, C.WEIGHTS_UNAVAILABLE, C.FAILED)
     parts = [f"{len(v)} {k.replace('_', ' ')}" for k in order for v in [outcomes.get(k)] if v]
     parts += [f"{len(v)} {k}" for k, v in outcomes.items() if k not in order]
-    print(f"grid: {len(plan.cells)} cells: {', '.join(parts)}. Results in {plan.runs_dir}; "
-          f"tables: lerobot-dinov3 report {plan.runs_dir}")  # fmt: skip
+    print(
+        f"grid: {len(plan.cells)} cells: {', '.join(parts)}. Results in {plan.runs_dir}; "
+        f"tables: lerobot-dinov3 report {plan.runs_dir}"
+    )
     for key in (C.WEIGHTS_UNAVAILABLE, C.FAILED):
         if outcomes.get(key):
             print(f"grid: {key.replace('_', ' ')}: {', '.join(outcomes[key])} (reason in each cell's status.json)")

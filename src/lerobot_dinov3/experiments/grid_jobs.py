@@ -36,24 +36,42 @@ SUBMITIT_DIR = ".submitit"
 
 def add_arguments(parser) -> None:
     group = parser.add_argument_group("cluster (--launcher slurm / submitit-local)")
-    group.add_argument("--launcher", choices=LAUNCHERS, default="local",
-                       help="local: cells one after another in this process (default); slurm: one SLURM job per "
-                       "cell through submitit; submitit-local: one concurrent local job per cell")  # fmt: skip
+    group.add_argument(
+        "--launcher",
+        choices=LAUNCHERS,
+        default="local",
+        help="local: cells one after another in this process (default); slurm: one SLURM job per "
+        "cell through submitit; submitit-local: one concurrent local job per cell",
+    )
     group.add_argument("--partition", help="SLURM partition (sbatch --partition)")
     group.add_argument("--gpus-per-cell", type=int, help="GPUs per job (default: --processes, or 0 with --device cpu)")
     group.add_argument("--cpus-per-cell", type=int, default=8, help="CPUs per job (default %(default)s)")
     group.add_argument("--mem-gb", type=int, default=64, help="memory per job in GB (default %(default)s)")
-    group.add_argument("--time-min", type=int, default=24 * 60,
-                       help="time limit per job in minutes; a cell that needs longer is requeued and resumes "
-                       "(default %(default)s)")  # fmt: skip
-    group.add_argument("--signal-delay-s", type=int, default=180,
-                       help="seconds before the time limit at which the job is told to stop and requeue "
-                       "(default %(default)s)")  # fmt: skip
-    group.add_argument("--max-requeues", type=int, default=20,
-                       help="how many times a cell may hit the time limit and be requeued (default %(default)s; "
-                       "preemptions do not count)")  # fmt: skip
-    add_repeatable(group, "--sbatch", "KEY=VALUE", "extra sbatch option without the dashes, e.g. --sbatch "
-                   "account=robots --sbatch qos=high")  # fmt: skip
+    group.add_argument(
+        "--time-min",
+        type=int,
+        default=24 * 60,
+        help="time limit per job in minutes; a cell that needs longer is requeued and resumes (default %(default)s)",
+    )
+    group.add_argument(
+        "--signal-delay-s",
+        type=int,
+        default=180,
+        help="seconds before the time limit at which the job is told to stop and requeue (default %(default)s)",
+    )
+    group.add_argument(
+        "--max-requeues",
+        type=int,
+        default=20,
+        help="how many times a cell may hit the time limit and be requeued (default %(default)s; "
+        "preemptions do not count)",
+    )
+    add_repeatable(
+        group,
+        "--sbatch",
+        "KEY=VALUE",
+        "extra sbatch option without the dashes, e.g. --sbatch account=robots --sbatch qos=high",
+    )
     add_repeatable(group, "--job-setup", "CMD", "shell line run in the job before the cell, e.g. 'module load cuda'")
     group.add_argument("--wait", action="store_true", help="slurm: wait for every job and print the summary")
 
@@ -64,8 +82,9 @@ def check_arguments(args) -> None:
         if value is not None and value < (0 if name in ("gpus_per_cell", "max_requeues") else 1):
             raise UserError(f"--{name.replace('_', '-')} must be positive, got {value}")
     if args.signal_delay_s >= args.time_min * 60:
-        raise UserError(f"--signal-delay-s ({args.signal_delay_s}) must be shorter than --time-min "
-                        f"({args.time_min} min)")  # fmt: skip
+        raise UserError(
+            f"--signal-delay-s ({args.signal_delay_s}) must be shorter than --time-min ({args.time_min} min)"
+        )
     sbatch_options(args)
     if args.launcher == "local" and (args.wait or args.sbatch or args.partition or args.job_setup):
         raise UserError("--partition, --sbatch, --job-setup and --wait apply to --launcher slurm")
@@ -86,9 +105,15 @@ def executor_parameters(args) -> dict:
     gpus = args.gpus_per_cell
     if gpus is None:
         gpus = 0 if (args.device or "").startswith("cpu") else args.processes
-    params = {"timeout_min": args.time_min, "nodes": 1, "tasks_per_node": 1, "cpus_per_task": args.cpus_per_cell,
-              "mem_gb": args.mem_gb, "gpus_per_node": gpus,
-              "slurm_signal_delay_s": args.signal_delay_s}  # fmt: skip
+    params = {
+        "timeout_min": args.time_min,
+        "nodes": 1,
+        "tasks_per_node": 1,
+        "cpus_per_task": args.cpus_per_cell,
+        "mem_gb": args.mem_gb,
+        "gpus_per_node": gpus,
+        "slurm_signal_delay_s": args.signal_delay_s,
+    }
     if args.partition:
         params["slurm_partition"] = args.partition
     if args.sbatch:
@@ -149,8 +174,12 @@ class CellJob:
         cell = next(c for c in make_plan(self.args).cells if c.name == self.cell_name)
         if not cell.is_done():
             job_id = submitit.JobEnvironment().job_id
-            cell.set_status(C.PENDING, f"job {job_id} preempted or at its time limit; requeued, resumes from the "
-                            "last checkpoint", job_id=job_id, launcher=self.args.launcher)  # fmt: skip
+            cell.set_status(
+                C.PENDING,
+                f"job {job_id} preempted or at its time limit; requeued, resumes from the last checkpoint",
+                job_id=job_id,
+                launcher=self.args.launcher,
+            )
         return submitit.helpers.DelayedSubmission(CellJob(self.args, self.cell_name))
 
 
@@ -183,8 +212,12 @@ def submit(plan, args, say) -> dict[str, object]:
         cell.dir.mkdir(parents=True, exist_ok=True)
         cell.set_status(C.PENDING, f"submitted as job {job.job_id}", job_id=job.job_id, launcher=args.launcher)
         folder = str(job_folder(plan.runs_dir, args.launcher)).replace("%j", job.job_id)
-        jobs_record[cell.name] = {"job_id": job.job_id, "launcher": args.launcher, "submitted": time.time(),
-                                  "folder": folder}  # fmt: skip
+        jobs_record[cell.name] = {
+            "job_id": job.job_id,
+            "launcher": args.launcher,
+            "submitted": time.time(),
+            "folder": folder,
+        }
         C.write_json_atomic(plan.runs_dir / JOBS_FILE, jobs_record)
         say(f"{cell.name}: submitted as job {job.job_id}")
         jobs[cell.name] = job

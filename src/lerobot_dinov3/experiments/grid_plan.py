@@ -51,18 +51,15 @@ class DatasetInfo:
         return f"local/{self.root.name}"
 
 
-# Flattened MuJoCo state sizes (time, qpos, qvel) per robomimic task, and Push-T's 5-d state: a dataset
-# given for the wrong task is caught here instead of in the simulator hours later.
-_STATE_SIZES = {"lift": 32, "can": 71, "square": 45, "pusht": 5}
-
-
 def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInfo:
     from lerobot_dinov3 import features as layout
 
     info_path = root / "meta" / "info.json"
     if not info_path.is_file():
-        raise UserError(f"{task}: {root} is not a converted LeRobot dataset (no meta/info.json); "
-                        f"convert one with `lerobot-dinov3 convert`")  # fmt: skip
+        raise UserError(
+            f"{task}: {root} is not a converted LeRobot dataset (no meta/info.json); "
+            f"convert one with `lerobot-dinov3 convert`"
+        )
     info = json.loads(info_path.read_text())
     features = info.get("features", {})
     spec = study.TASKS[task]
@@ -84,13 +81,19 @@ def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInf
 
         _, states = load_init_states(states_path)
         n_states = len(states)
-        if states[0].shape[0] != _STATE_SIZES[task]:
-            raise UserError(f"{task}: {states_path} holds {states[0].shape[0]}-value states, but {task} states "
-                            f"have {_STATE_SIZES[task]}; is it a {task} dataset?")  # fmt: skip
+        # A dataset given for the wrong task is caught here instead of in the simulator hours later.
+        width = {**layout.ROBOMIMIC_INIT_STATE_SIZES, "pusht": layout.PUSHT_INIT_STATE_SIZE}[task]
+        if states[0].shape[0] != width:
+            raise UserError(
+                f"{task}: {states_path} holds {states[0].shape[0]}-value states, but {task} states "
+                f"have {width}; is it a {task} dataset?"
+            )
     elif need_init_states:
-        raise UserError(f"{task}: {root} has no meta/init_states.npz, needed for the train rows (rollouts from "
-                        "the dataset's initial states); re-convert it with `lerobot-dinov3 convert`, or pass "
-                        "--splits test")  # fmt: skip
+        raise UserError(
+            f"{task}: {root} has no meta/init_states.npz, needed for the train rows (rollouts from "
+            "the dataset's initial states); re-convert it with `lerobot-dinov3 convert`, or pass "
+            "--splits test"
+        )
     return DatasetInfo(task, root, int(info["total_episodes"]), int(info["total_frames"]), action_mode, n_states)
 
 
@@ -138,9 +141,15 @@ def make_plan(args) -> Plan:
     regimes = _comma_list(args.regimes, study.REGIMES, "regime")
     splits = _comma_list(args.splits, study.SPLITS, "split")
     pretrained = {**study.PRETRAINED_SOURCES, **_pairs(args.pretrained, study.ENCODERS, "pretrained")}
-    for name, value in (("steps", args.steps), ("epochs", args.epochs), ("save-every", args.save_every),
-                        ("eval-every", args.eval_every), ("eval-episodes", args.eval_episodes),
-                        ("train-episodes", args.train_episodes), ("batch-size", args.batch_size)):  # fmt: skip
+    for name, value in (
+        ("steps", args.steps),
+        ("epochs", args.epochs),
+        ("save-every", args.save_every),
+        ("eval-every", args.eval_every),
+        ("eval-episodes", args.eval_episodes),
+        ("train-episodes", args.train_episodes),
+        ("batch-size", args.batch_size),
+    ):
         if value is not None and value <= 0:
             raise UserError(f"--{name} must be positive, got {value}")
     if args.eval_batch_size < 0:
@@ -164,8 +173,10 @@ def make_plan(args) -> Plan:
         save = args.save_every or max(1, math.ceil(n * study.CHECKPOINT_EVERY_EPOCHS / study.EPOCHS))
         every = args.eval_every or save
         if every % save:
-            raise UserError(f"--eval-every ({every}) must be a multiple of --save-every ({save}): only saved "
-                            "checkpoints can be evaluated")  # fmt: skip
+            raise UserError(
+                f"--eval-every ({every}) must be a multiple of --save-every ({save}): only saved "
+                "checkpoints can be evaluated"
+            )
         steps[task], save_every[task] = n, save
         eval_steps[task] = sorted({s for s in range(every, n + 1, every)} | {n})
         episodes[(task, "test")] = args.eval_episodes
@@ -182,8 +193,9 @@ def make_plan(args) -> Plan:
                     raise UserError(f"config {path} not found")
     runs_dir = args.out.resolve()
     cells = [C.Cell(runs_dir, t, e, r) for t in tasks for e in encoders for r in regimes]
-    return Plan(runs_dir, cells, datasets, steps, save_every, eval_steps, splits, episodes, pretrained, args,
-                config_dir)  # fmt: skip
+    return Plan(
+        runs_dir, cells, datasets, steps, save_every, eval_steps, splits, episodes, pretrained, args, config_dir
+    )
 
 
 def launcher_prefix(plan: Plan) -> list[str]:
@@ -194,9 +206,17 @@ def launcher_prefix(plan: Plan) -> list[str]:
     processes = plan.args.processes
     if processes == 1:
         return [plan.scripts["lerobot-train"]]
-    return [plan.scripts["accelerate"], "launch", "--multi_gpu", f"--num_processes={processes}", "--num_machines=1",
-            f"--main_process_port={_free_port()}", "--mixed_precision=no", "--dynamo_backend=no",
-            plan.scripts["lerobot-train"]]  # fmt: skip
+    return [
+        plan.scripts["accelerate"],
+        "launch",
+        "--multi_gpu",
+        f"--num_processes={processes}",
+        "--num_machines=1",
+        f"--main_process_port={_free_port()}",
+        "--mixed_precision=no",
+        "--dynamo_backend=no",
+        plan.scripts["lerobot-train"],
+    ]
 
 
 def _free_port() -> int:
@@ -213,9 +233,14 @@ def train_command(plan: Plan, cell: C.Cell, resume_from: Path | None) -> list[st
     if resume_from is not None:
         # Everything else (policy, batch, extra flags) comes back from the checkpoint's own config; paths
         # are passed again in case RUNS_DIR or the dataset moved since, and the budget in case it grew.
-        return cmd + ["--resume=true", f"--config_path={resume_from / 'pretrained_model' / 'train_config.json'}",
-                      f"--output_dir={cell.train_dir}", f"--dataset.root={ds.root}",
-                      f"--steps={plan.steps[cell.task]}", f"--save_freq={plan.save_every[cell.task]}"]  # fmt: skip
+        return cmd + [
+            "--resume=true",
+            f"--config_path={resume_from / 'pretrained_model' / 'train_config.json'}",
+            f"--output_dir={cell.train_dir}",
+            f"--dataset.root={ds.root}",
+            f"--steps={plan.steps[cell.task]}",
+            f"--save_freq={plan.save_every[cell.task]}",
+        ]
     cmd += [
         f"--config_path={plan.config_dir / study.config_name(cell.task, cell.encoder, cell.regime)}",
         f"--dataset.root={ds.root}",
@@ -264,13 +289,25 @@ def print_plan(plan: Plan) -> None:
     import shlex
 
     for task, ds in plan.datasets.items():
-        print(f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_mode or '-'}, "
-              f"{ds.init_states} initial states) -> {plan.steps[task]} steps, checkpoints every "
-              f"{plan.save_every[task]}, evaluated at {plan.eval_steps[task]}")  # fmt: skip
+        print(
+            f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_mode or '-'}, "
+            f"{ds.init_states} initial states) -> {plan.steps[task]} steps, checkpoints every "
+            f"{plan.save_every[task]}, evaluated at {plan.eval_steps[task]}"
+        )
     for cell in plan.cells:
         state = "done, skipped" if cell.is_done() else cell.status()["status"]
         print(f"{cell.name}: {state}")
     first = plan.cells[0]
     print("$ " + shlex.join(train_command(plan, first, None)))
-    print("$ " + shlex.join(eval_command(plan, first, first.train_dir / "checkpoints" / "<step>", "test",
-                                         first.eval_dir("test", plan.steps[first.task]))))  # fmt: skip
+    print(
+        "$ "
+        + shlex.join(
+            eval_command(
+                plan,
+                first,
+                first.train_dir / "checkpoints" / "<step>",
+                "test",
+                first.eval_dir("test", plan.steps[first.task]),
+            )
+        )
+    )

@@ -172,16 +172,19 @@ def _extend_finished_cell(plan: Plan, cell: C.Cell, progress: Progress) -> bool:
     if done_steps is None or done_steps == asked:
         return False
     if done_steps > asked:
-        progress.write(f"{cell.name}: finished earlier with {done_steps} steps (asked: {asked}); "
-                       f"delete {cell.dir} to run it again")  # fmt: skip
+        progress.write(
+            f"{cell.name}: finished earlier with {done_steps} steps (asked: {asked}); delete {cell.dir} to run it again"
+        )
         return False
     message = f"finished earlier with {done_steps} steps; training on to {asked} from its last checkpoint"
     progress.write(f"{cell.name}: {message}")
     schedule = _scheduler_name(cell)
     if schedule is not None and schedule not in _STEP_FREE_SCHEDULES:
-        progress.write(f"{cell.name}: note: its learning-rate schedule ({schedule}) depends on the total steps; "
-                       f"resumed, it follows the {asked}-step schedule from step {done_steps}, so the rate "
-                       "jumps there (constant_with_warmup does not)")  # fmt: skip
+        progress.write(
+            f"{cell.name}: note: its learning-rate schedule ({schedule}) depends on the total steps; "
+            f"resumed, it follows the {asked}-step schedule from step {done_steps}, so the rate "
+            "jumps there (constant_with_warmup does not)"
+        )
     cell.reopen(message)
     return True
 
@@ -220,10 +223,15 @@ def run_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> str:
         prune_training_state(cell)
     ds = plan.datasets[cell.task]
     cell.mark_done(
-        steps=plan.steps[cell.task], eval_steps=plan.eval_steps[cell.task], splits=plan.splits,
-        episodes={s: plan.episodes[(cell.task, s)] for s in plan.splits}, dataset=str(ds.root),
-        dataset_episodes=ds.episodes, action_space=ds.action_mode, pretrained=source,
-    )  # fmt: skip
+        steps=plan.steps[cell.task],
+        eval_steps=plan.eval_steps[cell.task],
+        splits=plan.splits,
+        episodes={s: plan.episodes[(cell.task, s)] for s in plan.splits},
+        dataset=str(ds.root),
+        dataset_episodes=ds.episodes,
+        action_space=ds.action_mode,
+        pretrained=source,
+    )
     return C.DONE
 
 
@@ -248,13 +256,18 @@ def write_manifest(plan: Plan) -> None:
     manifest = C.read_manifest(plan.runs_dir)
     cells = {tuple(c) for c in manifest.get("cells", [])} | {(c.task, c.encoder, c.regime) for c in plan.cells}
     runs = manifest.get("runs", [])
-    runs.append({
-        "time": time.strftime("%Y-%m-%d %H:%M:%S"),
-        "cells": [c.name for c in plan.cells],
-        "steps": plan.steps, "eval_steps": plan.eval_steps, "splits": plan.splits,
-        "episodes": {f"{t}/{s}": n for (t, s), n in plan.episodes.items()},
-        "batch_size": plan.args.batch_size, "device": plan.args.device,
-        "datasets": {t: str(d.root) for t, d in plan.datasets.items()},
-        "pretrained": plan.pretrained,
-    })  # fmt: skip
+    runs.append(
+        {
+            "time": time.strftime("%Y-%m-%d %H:%M:%S"),
+            "cells": [c.name for c in plan.cells],
+            "steps": plan.steps,
+            "eval_steps": plan.eval_steps,
+            "splits": plan.splits,
+            "episodes": {f"{t}/{s}": n for (t, s), n in plan.episodes.items()},
+            "batch_size": plan.args.batch_size,
+            "device": plan.args.device,
+            "datasets": {t: str(d.root) for t, d in plan.datasets.items()},
+            "pretrained": plan.pretrained,
+        }
+    )
     C.write_json_atomic(plan.runs_dir / C.GRID_MANIFEST, {"cells": sorted(cells), "runs": runs})

@@ -45,8 +45,9 @@ def cell_state(cell: C.Cell, jobs: dict) -> tuple[str, str]:
             detail += f"; SLURM state: {slurm_state(cell.runs_dir, job_id)}"
         return "pending", f"{detail}; {last}"
     if state == C.RUNNING:
-        return "interrupted", (f"its runner is gone (was: {status.get('message', '')}); {last}; "
-                               "run the grid command again to resume")  # fmt: skip
+        return "interrupted", (
+            f"its runner is gone (was: {status.get('message', '')}); {last}; run the grid command again to resume"
+        )
     return "not run", ""
 
 

@@ -33,8 +33,13 @@ def redact(text: str, secrets: list[str]) -> str:
     return text
 
 
-def run_logged(cmd: list[str], log_path: Path, env: dict[str, str] | None = None,
-               on_line: Callable[[str], None] | None = None, cwd: Path | None = None) -> int:  # fmt: skip
+def run_logged(
+    cmd: list[str],
+    log_path: Path,
+    env: dict[str, str] | None = None,
+    on_line: Callable[[str], None] | None = None,
+    cwd: Path | None = None,
+) -> int:
     """Run `cmd`, appending a header and its stdout+stderr to `log_path`; return its exit code."""
     env = dict(os.environ if env is None else env)
     secrets = secrets_in_env(env)
@@ -42,8 +47,16 @@ def run_logged(cmd: list[str], log_path: Path, env: dict[str, str] | None = None
     with log_path.open("a", encoding="utf-8") as log:
         log.write(f"\n===== {time.strftime('%Y-%m-%d %H:%M:%S')} $ {redact(shlex.join(cmd), secrets)}\n")
         log.flush()
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env, cwd=cwd,
-                                text=True, errors="replace", bufsize=1)  # fmt: skip
+        proc = subprocess.Popen(
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            env=env,
+            cwd=cwd,
+            text=True,
+            errors="replace",
+            bufsize=1,
+        )
         try:
             assert proc.stdout is not None
             for line in proc.stdout:

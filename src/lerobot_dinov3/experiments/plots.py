@@ -39,11 +39,18 @@ def _draw(ax, res: CellResults, splits: tuple[str, ...] = ("test", "train"), leg
             rates = [r.success_rate for _, r in curve]
             lows = [rate - ci(r)[0] for (_, r), rate in zip(curve, rates, strict=True)]
             highs = [ci(r)[1] - rate for (_, r), rate in zip(curve, rates, strict=True)]
-            ax.errorbar(steps, rates, yerr=[lows, highs], color=color, marker="o", capsize=3,
-                        label=f"{split} success (95% CI)")  # fmt: skip
+            ax.errorbar(
+                steps, rates, yerr=[lows, highs], color=color, marker="o", capsize=3, label=f"{split} success (95% CI)"
+            )
             if pusht:
-                ax.plot(steps, [r.avg_max_reward for _, r in curve], color=color, linestyle="--", marker="s",
-                        label=f"{split} coverage")  # fmt: skip
+                ax.plot(
+                    steps,
+                    [r.avg_max_reward for _, r in curve],
+                    color=color,
+                    linestyle="--",
+                    marker="s",
+                    label=f"{split} coverage",
+                )
         paper = paper_value(res.cell.task, res.cell.encoder, split, res.cell.regime)
         if paper is not None:
             ax.axhline(paper, color=color, linestyle=":", linewidth=1, label=f"paper {split}")
@@ -72,8 +79,9 @@ def plot_cell(res: CellResults, path: Path) -> Path:
 def plot_overview(rows: list[tuple[str, str]], regimes: list[str], results: dict, path: Path) -> Path:
     """One panel per cell: rows are (task, encoder), columns the regimes, as in Table I."""
     plt = _pyplot()
-    fig, axes = plt.subplots(len(rows), len(regimes), figsize=(3.6 * len(regimes), 2.6 * len(rows)), dpi=100,
-                             squeeze=False, sharey=True)  # fmt: skip
+    fig, axes = plt.subplots(
+        len(rows), len(regimes), figsize=(3.6 * len(regimes), 2.6 * len(rows)), dpi=100, squeeze=False, sharey=True
+    )
     for i, (task, encoder) in enumerate(rows):
         for j, regime in enumerate(regimes):
             ax = axes[i][j]

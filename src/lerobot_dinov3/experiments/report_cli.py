@@ -32,8 +32,12 @@ from lerobot_dinov3.experiments.results import SELECTIONS, collect
 def add_arguments(parser) -> None:
     parser.add_argument("runs_dir", type=Path, metavar="RUNS_DIR", help="the --out of `lerobot-dinov3 grid`")
     parser.add_argument("--out", type=Path, help="where to write the report (default RUNS_DIR/report)")
-    parser.add_argument("--select", choices=SELECTIONS, default="last",
-                        help="checkpoint per cell: the last evaluated (default) or the best one")  # fmt: skip
+    parser.add_argument(
+        "--select",
+        choices=SELECTIONS,
+        default="last",
+        help="checkpoint per cell: the last evaluated (default) or the best one",
+    )
     parser.add_argument("--no-plots", action="store_true", help="tables only")
 
 
@@ -43,8 +47,10 @@ def write_report(runs_dir: Path, out: Path | None = None, select: str = "last", 
         raise UserError(f"{runs_dir} is not a directory")
     results = collect(runs_dir)
     if not results:
-        raise UserError(f"{runs_dir} holds no grid cells (expected <task>/<encoder>/<regime>/status.json "
-                        "written by `lerobot-dinov3 grid --out`)")  # fmt: skip
+        raise UserError(
+            f"{runs_dir} holds no grid cells (expected <task>/<encoder>/<regime>/status.json "
+            "written by `lerobot-dinov3 grid --out`)"
+        )
     out = (Path(out) if out else runs_dir / "report").resolve()
     out.mkdir(parents=True, exist_ok=True)
     plot_paths: dict = {}
@@ -66,6 +72,9 @@ def write_report(runs_dir: Path, out: Path | None = None, select: str = "last", 
 
 def run(args) -> int:
     report = write_report(args.runs_dir, args.out, args.select, plots=not args.no_plots)
-    print(f"Report: {report} (tables: {report.parent / 'table_i.csv'}, {report.parent / 'cells.csv'}"
-          + ("" if args.no_plots else f"; plots: {report.parent / 'plots'}") + ")")  # fmt: skip
+    print(
+        f"Report: {report} (tables: {report.parent / 'table_i.csv'}, {report.parent / 'cells.csv'}"
+        + ("" if args.no_plots else f"; plots: {report.parent / 'plots'}")
+        + ")"
+    )
     return 0

@@ -63,8 +63,10 @@ def markdown_report(runs_dir: Path, out: Path, results: dict, rows: list[dict], 
         parts += ["## Cells without a complete result", ""]
         for res in problems:
             message = (res.status.get("message") or "").strip().replace("\n", " ")
-            parts.append(f"- `{res.cell.name}`: {STATE_TEXT.get(res.state, res.state)}"
-                         + (f": {message[:400]}" if message else ""))  # fmt: skip
+            parts.append(
+                f"- `{res.cell.name}`: {STATE_TEXT.get(res.state, res.state)}"
+                + (f": {message[:400]}" if message else "")
+            )
         parts.append("")
     if plots:
         parts += ["## Success against training steps", ""]

@@ -13,8 +13,14 @@ from lerobot_dinov3.experiments.results import CellResults, ci
 from lerobot_dinov3.stats import format_rate
 
 TABLE_COLUMNS = ["Task", "Architecture", "Split", "No Pretrained", "Dataset", "Parameters", "Frozen", "Finetuning"]
-STATE_TEXT = {C.NOT_RUN: "not run", C.FAILED: "failed", C.WEIGHTS_UNAVAILABLE: "weights unavailable",
-              C.RUNNING: "in progress or interrupted", C.PENDING: "pending", C.DONE: "no result"}  # fmt: skip
+STATE_TEXT = {
+    C.NOT_RUN: "not run",
+    C.FAILED: "failed",
+    C.WEIGHTS_UNAVAILABLE: "weights unavailable",
+    C.RUNNING: "in progress or interrupted",
+    C.PENDING: "pending",
+    C.DONE: "no result",
+}
 PAPER_COLUMNS = [f"{REGIME_LABELS[r]} (paper)" for r in study.REGIMES]
 
 
@@ -50,8 +56,13 @@ def table_i(results: dict, select: str) -> list[dict[str, str]]:
     for task, encoder in table_rows(results):
         arch, dataset, params = ARCHITECTURES[encoder]
         for split in ("train", "test"):
-            row = {"Task": TASK_LABELS[task], "Architecture": arch, "Split": SPLIT_LABELS[split],
-                   "Dataset": dataset, "Parameters": params}  # fmt: skip
+            row = {
+                "Task": TASK_LABELS[task],
+                "Architecture": arch,
+                "Split": SPLIT_LABELS[split],
+                "Dataset": dataset,
+                "Parameters": params,
+            }
             for regime in study.REGIMES:
                 row[REGIME_LABELS[regime]] = measured_text(results.get((task, encoder, regime)), split, select)
                 row[f"{REGIME_LABELS[regime]} (paper)"] = paper_text(task, encoder, split, regime)
@@ -59,8 +70,23 @@ def table_i(results: dict, select: str) -> list[dict[str, str]]:
     return rows
 
 
-CELL_COLUMNS = ["task", "encoder", "regime", "split", "status", "step", "selected", "n_episodes", "successes",
-                "success_rate", "ci_low", "ci_high", "coverage", "paper", "eval_dir"]  # fmt: skip
+CELL_COLUMNS = [
+    "task",
+    "encoder",
+    "regime",
+    "split",
+    "status",
+    "step",
+    "selected",
+    "n_episodes",
+    "successes",
+    "success_rate",
+    "ci_low",
+    "ci_high",
+    "coverage",
+    "paper",
+    "eval_dir",
+]
 
 
 def cell_rows(results: dict, select: str) -> list[dict[str, str]]:
@@ -69,17 +95,33 @@ def cell_rows(results: dict, select: str) -> list[dict[str, str]]:
         for split in ("train", "test"):
             chosen = res.selected(split, select)
             paper = paper_text(task, encoder, split, regime)
-            base = {"task": task, "encoder": encoder, "regime": regime, "split": split, "status": res.state,
-                    "paper": paper}  # fmt: skip
+            base = {
+                "task": task,
+                "encoder": encoder,
+                "regime": regime,
+                "split": split,
+                "status": res.state,
+                "paper": paper,
+            }
             curve = res.curve(split)
             if not curve:
                 rows.append(base)
             for step, r in curve:
                 low, high = ci(r)
-                rows.append({**base, "step": step, "selected": "yes" if chosen and chosen[0] == step else "",
-                             "n_episodes": r.n_episodes, "successes": r.successes,
-                             "success_rate": f"{r.success_rate:.4f}", "ci_low": f"{low:.4f}", "ci_high": f"{high:.4f}",
-                             "coverage": f"{r.avg_max_reward:.4f}", "eval_dir": r.path.parent.as_posix()})  # fmt: skip
+                rows.append(
+                    {
+                        **base,
+                        "step": step,
+                        "selected": "yes" if chosen and chosen[0] == step else "",
+                        "n_episodes": r.n_episodes,
+                        "successes": r.successes,
+                        "success_rate": f"{r.success_rate:.4f}",
+                        "ci_low": f"{low:.4f}",
+                        "ci_high": f"{high:.4f}",
+                        "coverage": f"{r.avg_max_reward:.4f}",
+                        "eval_dir": r.path.parent.as_posix(),
+                    }
+                )
     return rows
 
 
@@ -98,8 +140,10 @@ def budget_lines(runs_dir: Path, results: dict) -> list[str]:
     sources = sorted({(r.cell.encoder, r.status.get("pretrained")) for r in done if r.status.get("pretrained")})
     for encoder, source in sources:
         if source != study.PRETRAINED_SOURCES.get(encoder):
-            lines.append(f"- {ARCHITECTURES[encoder][0]} frozen/finetune cells used weights from `{source}` "
-                         f"(not the study's `{study.PRETRAINED_SOURCES.get(encoder)}`)")  # fmt: skip
+            lines.append(
+                f"- {ARCHITECTURES[encoder][0]} frozen/finetune cells used weights from `{source}` "
+                f"(not the study's `{study.PRETRAINED_SOURCES.get(encoder)}`)"
+            )
     lines += policy_setting_lines(done)
     runs = C.read_manifest(runs_dir).get("runs", [])
     if runs:
@@ -120,8 +164,11 @@ def policy_setting_lines(done: list) -> list[str]:
         config = json.loads(config_file.read_text())
         label = f"{ARCHITECTURES[res.cell.encoder][0]} {res.cell.regime}"
         if res.cell.encoder == "resnet18" and res.cell.regime == "frozen":
-            norm = ("the paper's fresh GroupNorm (never trained when frozen)" if config.get("use_group_norm")
-                    else "torchvision's pretrained BatchNorm, held in eval mode (the paper: fresh GroupNorm)")  # fmt: skip
+            norm = (
+                "the paper's fresh GroupNorm (never trained when frozen)"
+                if config.get("use_group_norm")
+                else "torchvision's pretrained BatchNorm, held in eval mode (the paper: fresh GroupNorm)"
+            )
             seen.setdefault(f"{label}: {norm}", set())
         if config.get("dinov3_crop_fit") and res.cell.encoder != "resnet18":
             seen.setdefault(f"DINOv3 crops fed as `{config['dinov3_crop_fit']}` (paper: `truncate`)", set()).add(label)

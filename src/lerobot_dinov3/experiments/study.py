@@ -65,42 +65,43 @@ NUM_WORKERS = 4
 # per episode; LeRobot's `drop_n_last_frames=7` does the same.
 DROPPED_FRAMES_PER_EPISODE = 7
 
-POLICY_SETTINGS: dict = {
-    "type": "diffusion_dinov3",
-    "n_obs_steps": 2,
-    "horizon": 16,
-    "n_action_steps": 8,
-    "down_dims": [128, 256, 512],
-    "diffusion_step_embed_dim": 64,
-    "kernel_size": 5,
-    "n_groups": 8,
-    "use_film_scale_modulation": True,
-    "noise_scheduler_type": "DDPM",
-    "num_train_timesteps": 100,
-    "num_inference_steps": 100,
-    "beta_schedule": "squaredcos_cap_v2",
-    "beta_start": 0.0001,
-    "beta_end": 0.02,
-    "prediction_type": "epsilon",
-    "clip_sample": True,
-    "crop_is_random": True,
-    "use_separate_rgb_encoder_per_camera": True,  # share_rgb_model: False
-    "use_ema": True,
-    "ema_power": 0.75,
-    "ema_inv_gamma": 1.0,
-    "ema_min_decay": 0.0,
-    "ema_max_decay": 0.9999,
-    "ema_update_after_step": 0,
-    "optimizer_lr": 1.0e-4,
-    "optimizer_betas": [0.95, 0.999],
-    "optimizer_eps": 1.0e-8,
-    "optimizer_weight_decay": 1.0e-6,
-    "scheduler_name": "cosine",
-    "scheduler_warmup_steps": 500,
-    # The appendix finetunes with the policy's learning rate (one optimizer group).
-    "encoder_lr_scale": 1.0,
-    "push_to_hub": False,  # push with `lerobot-dinov3 push`, or override with --policy.push_to_hub=true
-}
+# The policy fields every study config pins, at the values of the appendix. The policy's defaults are those
+# values (tests/test_policy_plugin.py checks them against the appendix), so they are read from it rather than
+# restated; the configs write them out so that a config file says the whole recipe. Notes: `use_separate_
+# rgb_encoder_per_camera` is the appendix's share_rgb_model: False; `encoder_lr_scale` 1.0 because it
+# finetunes with the policy's learning rate (one optimizer group).
+POLICY_FIELDS = tuple(
+    """
+    n_obs_steps horizon n_action_steps
+    down_dims diffusion_step_embed_dim kernel_size n_groups use_film_scale_modulation
+    noise_scheduler_type num_train_timesteps num_inference_steps beta_schedule beta_start beta_end
+    prediction_type clip_sample crop_is_random use_separate_rgb_encoder_per_camera
+    use_ema ema_power ema_inv_gamma ema_min_decay ema_max_decay ema_update_after_step
+    optimizer_lr optimizer_betas optimizer_eps optimizer_weight_decay
+    scheduler_name scheduler_warmup_steps encoder_lr_scale push_to_hub
+    """.split()
+)
+# Where the configs depart from the policy's defaults: inference with all 100 DDPM steps, as the appendix
+# evaluates (the policy's default, None, means the same); pushing is `lerobot-dinov3 push`'s job (or
+# --policy.push_to_hub=true).
+POLICY_OVERRIDES = {"num_inference_steps": 100, "push_to_hub": False}
+
+
+def policy_settings() -> dict:
+    """The `policy` section of every study config, before the cell's encoder, regime and crop."""
+    import dataclasses
+
+    from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
+
+    defaults = {f.name: f for f in dataclasses.fields(DiffusionDinov3Config)}
+
+    def default(name: str):
+        field = defaults[name]
+        value = field.default if field.default is not dataclasses.MISSING else field.default_factory()
+        return list(value) if isinstance(value, tuple) else value
+
+    return {"type": "diffusion_dinov3", **{name: POLICY_OVERRIDES.get(name, default(name)) for name in POLICY_FIELDS}}
+
 
 # ResNet-18's normalization layers per regime. The appendix's `use_group_norm: True` replaces every BatchNorm
 # by a fresh GroupNorm (channels/16 groups) and loads only the conv weights; that is right where the encoder

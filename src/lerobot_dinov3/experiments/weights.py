@@ -15,11 +15,11 @@ from functools import cache
 def pretrained_weights_problem(encoder: str, source: str) -> str | None:
     """None if `source` loads for `encoder`, otherwise the one-paragraph reason (no traceback)."""
     from lerobot_dinov3.policy.encoder_choices import RESNET_ENCODERS
-    from lerobot_dinov3.policy.pretrained_encoders import PretrainedEncoderError, _read_resnet_state_dict, load_dinov3
+    from lerobot_dinov3.policy.pretrained_encoders import PretrainedEncoderError, load_dinov3, read_resnet_state_dict
 
     try:
         if encoder in RESNET_ENCODERS:
-            _read_resnet_state_dict(source)
+            read_resnet_state_dict(source)
         else:
             load_dinov3(source)
     except PretrainedEncoderError as err:

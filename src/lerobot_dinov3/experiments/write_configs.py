@@ -30,7 +30,7 @@ CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 def train_config(task: str, encoder: str, regime: str) -> dict:
     spec = study.TASKS[task]
     steps = study.reference_steps(task)
-    policy = dict(study.POLICY_SETTINGS)
+    policy = study.policy_settings()
     policy.update(vision_encoder=encoder, encoder_regime=regime, crop_shape=[spec.crop, spec.crop])
     if encoder == "resnet18":
         policy["use_group_norm"] = study.USE_GROUP_NORM[regime]

@@ -14,7 +14,8 @@ from lerobot_dinov3.cli_args import add_format_commands, add_output_flags
 from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.features import ROBOMIMIC_TASKS
 
-# Experts succeed >= 95% of the time; this many failures in a row means something is broken.
+# The experts rarely fail (benchmarks/results/generate_demos.txt): this many attempts per demo asked for
+# means something is broken.
 MAX_ATTEMPT_FACTOR = 3
 MAX_ATTEMPT_SLACK = 20
 

@@ -9,6 +9,8 @@ Orientation is driven from the eef *site* frame because that is the frame the co
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
@@ -19,8 +21,13 @@ GRIPPER_CLOSE = 1.0
 # site x (finger closing direction) along world y, site z pointing down.
 TOP_DOWN = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 
-POS_SCALE = 0.05  # metres per unit action (robosuite output_max)
-ROT_SCALE = 0.5  # radians per unit action
+
+@lru_cache(maxsize=1)
+def rotation_per_unit_action() -> float:
+    """Radians one unit of the delta action's rotation part asks for: the controller's own output_max."""
+    from lerobot_dinov3.sim.robosuite_env import controller_config
+
+    return float(controller_config("delta")["body_parts"]["right"]["output_max"][3])
 
 
 def yaw_matrix(yaw: float) -> np.ndarray:
@@ -57,7 +64,7 @@ def delta_action(
     action = np.zeros(7)
     action[:3] = np.clip(gain * (np.asarray(target_pos) - eef_pos), -1.0, 1.0)
     rotvec = Rotation.from_matrix(np.asarray(target_rot) @ eef_rot.T).as_rotvec()
-    action[3:6] = np.clip(rotvec / ROT_SCALE, -1.0, 1.0)
+    action[3:6] = np.clip(rotvec / rotation_per_unit_action(), -1.0, 1.0)
     action[6] = gripper
     return action
 

@@ -9,7 +9,7 @@
   the last demo arrives.
 - Workers start light: they import only the simulator modules they run (`import lerobot_dinov3` itself
   imports nothing). A spawned child normally re-imports the parent's main script, which may import torch
-  and LeRobot (many seconds per process on 2 busy cores); while the pool starts, the parent's main module is
+  and LeRobot (seconds per process); while the pool starts, the parent's main module is
   hidden, so children do not.
 """
 

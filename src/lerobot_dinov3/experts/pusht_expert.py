@@ -133,7 +133,7 @@ def _path(start: np.ndarray, goal: np.ndarray, step: float) -> list[np.ndarray]:
     return [start + (goal - start) * (k + 1) / n for k in range(n)]
 
 
-class PushTExpert:
+class PushtExpert:
     def __init__(self, rng: np.random.Generator, noise_px: float = 1.0, candidates: int = 10):
         self.rng = rng
         self.noise_px = float(noise_px)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lerobot_dinov3.envs.pusht_env import PushtDPEnv, dp_initial_state
-from lerobot_dinov3.experts.pusht_expert import PushTExpert
+from lerobot_dinov3.experts.pusht_expert import PushtExpert
 from lerobot_dinov3.features import PUSHT_MAX_STEPS
 
 MIN_LENGTH = 10  # a start that is already (almost) solved is not a demonstration
@@ -56,7 +56,7 @@ class PushtWorker:
         initial = dp_initial_state(env_seed)
         obs, _ = env.reset(options={"state": initial})
         raw = env._env
-        expert = PushTExpert(rng, noise_px=self.noise_px)
+        expert = PushtExpert(rng, noise_px=self.noise_px)
         img, state, action, keypoint, contacts = [], [], [], [], []
         info = {"is_success": False}
         failure = "timeout"

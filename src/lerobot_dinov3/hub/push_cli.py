@@ -25,8 +25,11 @@ def add_arguments(parser) -> None:
 def find_pretrained_model(run_dir: Path, checkpoint: str = "last") -> Path:
     """The `pretrained_model` directory of a run (lerobot-train layout), a grid cell (`train/`), or itself."""
     step = checkpoint if checkpoint == "last" else f"{int(checkpoint):06d}"
-    for candidate in (run_dir, run_dir / "checkpoints" / step / "pretrained_model",
-                      run_dir / "train" / "checkpoints" / step / "pretrained_model"):  # fmt: skip
+    for candidate in (
+        run_dir,
+        run_dir / "checkpoints" / step / "pretrained_model",
+        run_dir / "train" / "checkpoints" / step / "pretrained_model",
+    ):
         if (candidate / "config.json").is_file() and (candidate / "model.safetensors").is_file():
             return candidate
     raise UserError(
@@ -68,8 +71,12 @@ def push(run_dir: Path, repo_id: str, checkpoint: str = "last", private: bool = 
             staged = Path(tmp) / "policy"
             shutil.copytree(model_dir, staged)
             card.save(str(staged / "README.md"))
-            api.upload_folder(repo_id=url.repo_id, folder_path=staged, repo_type="model",
-                              commit_message=f"Upload diffusion_dinov3 policy ({steps} steps)")  # fmt: skip
+            api.upload_folder(
+                repo_id=url.repo_id,
+                folder_path=staged,
+                repo_type="model",
+                commit_message=f"Upload diffusion_dinov3 policy ({steps} steps)",
+            )
     except HfHubHTTPError as err:
         status = err.response.status_code if err.response is not None else "?"
         raise UserError(f"push to {repo_id!r} failed: HTTP {status} from {api.endpoint}") from None

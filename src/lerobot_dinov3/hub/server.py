@@ -73,9 +73,14 @@ def safe_repo_id(repo: str) -> str:
 def safe_relative_path(path: str) -> str:
     """A client's file path as a normalised relative POSIX path that cannot leave its repo."""
     pure = PurePosixPath(path)
-    if (not path or "\\" in path or "\0" in path or pure.is_absolute()
-            or any(part in ("", ".", "..") for part in path.split("/"))
-            or pure.parts[0].startswith((".commits", ".lfs"))):  # fmt: skip
+    if (
+        not path
+        or "\\" in path
+        or "\0" in path
+        or pure.is_absolute()
+        or any(part in ("", ".", "..") for part in path.split("/"))
+        or pure.parts[0].startswith((".commits", ".lfs"))
+    ):
         raise Rejected(HTTPStatus.BAD_REQUEST, f"invalid file path {path!r}; expected a relative path inside the repo")
     return pure.as_posix()
 
@@ -152,15 +157,19 @@ class LocalHub:
     def check_write(self, authorization: str | None, repo: str) -> None:
         spaces = self.namespaces(authorization)
         if spaces is None:
-            raise Rejected(HTTPStatus.UNAUTHORIZED, "Invalid credentials: a write needs a token this registry knows",
-                           "Unauthorized")  # fmt: skip
+            raise Rejected(
+                HTTPStatus.UNAUTHORIZED,
+                "Invalid credentials: a write needs a token this registry knows",
+                "Unauthorized",
+            )
         if "*" not in spaces and repo.split("/")[0] not in spaces:
             raise Rejected(HTTPStatus.FORBIDDEN, f"this token may not write to {repo.split('/')[0]!r}", "Forbidden")
 
     def check_read(self, authorization: str | None) -> None:
         if self.private_reads and self.namespaces(authorization) is None:
-            raise Rejected(HTTPStatus.UNAUTHORIZED, "Invalid credentials: this registry's reads need a token",
-                           "Unauthorized")  # fmt: skip
+            raise Rejected(
+                HTTPStatus.UNAUTHORIZED, "Invalid credentials: this registry's reads need a token", "Unauthorized"
+            )
 
     # ---- storage -----------------------------------------------------------------------------------
 
@@ -191,8 +200,14 @@ class LocalHub:
     def files(tree: Path) -> list[Path]:
         """A revision's files; nothing reached through a symlink, nothing of the repo's own bookkeeping."""
         inside = tree.resolve()
-        return sorted(p for p in tree.rglob("*") if p.is_file() and not p.is_symlink()
-                      and not p.relative_to(tree).parts[0].startswith(".") and p.resolve().is_relative_to(inside))  # fmt: skip
+        return sorted(
+            p
+            for p in tree.rglob("*")
+            if p.is_file()
+            and not p.is_symlink()
+            and not p.relative_to(tree).parts[0].startswith(".")
+            and p.resolve().is_relative_to(inside)
+        )
 
     def lfs_object(self, oid: str) -> Path:
         return self.root / ".lfs" / safe_oid(oid)
@@ -241,8 +256,10 @@ class LocalHub:
                     tmp.write_bytes(op["content"])
                 tmp.replace(target)
             tree = partial.rename(revisions / oid)
-            _atomic_write(base / ".commits.json", json.dumps([*commits, {"oid": oid, "summary": summary,
-                                                                         "time": time.time()}], indent=1))  # fmt: skip
+            _atomic_write(
+                base / ".commits.json",
+                json.dumps([*commits, {"oid": oid, "summary": summary, "time": time.time()}], indent=1),
+            )
             new_head = base / ".head.partial"
             new_head.unlink(missing_ok=True)
             new_head.symlink_to(tree.relative_to(base))
@@ -261,7 +278,7 @@ class _Handler(BaseHTTPRequestHandler):
     protocol_version = "HTTP/1.1"
 
     # Quiet by default; never echo headers (they carry the token).
-    def log_message(self, format, *args):  # noqa: A002
+    def log_message(self, format, *args):
         if getattr(self.server, "verbose", False):
             super().log_message(format, *args)
 
@@ -319,35 +336,41 @@ class _Handler(BaseHTTPRequestHandler):
         except Rejected as err:
             if not self.close_connection:
                 self._body()
-            return self._send(err.status, {"error": str(err)}, headers={"X-Error-Code": err.code,
-                                                                         "X-Error-Message": str(err)})  # fmt: skip
+            return self._send(
+                err.status, {"error": str(err)}, headers={"X-Error-Code": err.code, "X-Error-Message": str(err)}
+            )
         except (KeyError, ValueError, TypeError) as err:
             self._body()
             return self._send(HTTPStatus.BAD_REQUEST, {"error": f"bad request: {type(err).__name__}: {err}"})
 
     # ---- verbs -------------------------------------------------------------------------------------
 
-    def do_POST(self):  # noqa: N802
-        self._route([
-            (r"/api/repos/create", self._create_repo),
-            (r"/api/validate-yaml", self._validate_yaml),
-            (rf"/api/models/{_REPO}/preupload/{_REV}", self._preupload),
-            (rf"/{_REPO}\.git/info/lfs/objects/batch", self._lfs_batch),
-            (rf"/api/models/{_REPO}/commit/{_REV}", self._commit),
-            (rf"/api/models/{_REPO}/tag/{_REV}", self._tag),
-        ], write=True)  # fmt: skip
+    def do_POST(self):
+        self._route(
+            [
+                (r"/api/repos/create", self._create_repo),
+                (r"/api/validate-yaml", self._validate_yaml),
+                (rf"/api/models/{_REPO}/preupload/{_REV}", self._preupload),
+                (rf"/{_REPO}\.git/info/lfs/objects/batch", self._lfs_batch),
+                (rf"/api/models/{_REPO}/commit/{_REV}", self._commit),
+                (rf"/api/models/{_REPO}/tag/{_REV}", self._tag),
+            ],
+            write=True,
+        )
 
-    def do_PUT(self):  # noqa: N802
+    def do_PUT(self):
         # Authorised by the one-time ticket the (authorised) LFS batch call handed out for this object.
         self._route([(r"/\.lfs-upload/(?P<oid>[0-9a-f]{64})", self._lfs_put)], write=True)
 
-    def do_GET(self):  # noqa: N802
-        self._route([
-            (rf"/api/models/{_REPO}/revision/{_REV}", self._repo_info),
-            (rf"/api/models/{_REPO}", lambda repo: self._repo_info(repo, "main")),
-            (rf"/api/models/{_REPO}/tree/{_REV}(?:/(?P<sub>.*))?", self._tree),
-            (rf"/{_REPO}/resolve/{_REV}/(?P<file>.+)", self._resolve),
-        ])  # fmt: skip
+    def do_GET(self):
+        self._route(
+            [
+                (rf"/api/models/{_REPO}/revision/{_REV}", self._repo_info),
+                (rf"/api/models/{_REPO}", lambda repo: self._repo_info(repo, "main")),
+                (rf"/api/models/{_REPO}/tree/{_REV}(?:/(?P<sub>.*))?", self._tree),
+                (rf"/{_REPO}/resolve/{_REV}/(?P<file>.+)", self._resolve),
+            ]
+        )
 
     do_HEAD = do_GET
 
@@ -371,10 +394,14 @@ class _Handler(BaseHTTPRequestHandler):
     def _preupload(self, repo: str, rev: str):
         files = json.loads(self._body())["files"]
         modes = [
-            {"path": f["path"], "uploadMode": "lfs" if f["size"] > LFS_THRESHOLD else "regular",
-             "shouldIgnore": False, "oid": None}
+            {
+                "path": f["path"],
+                "uploadMode": "lfs" if f["size"] > LFS_THRESHOLD else "regular",
+                "shouldIgnore": False,
+                "oid": None,
+            }
             for f in files
-        ]  # fmt: skip
+        ]
         self._send(HTTPStatus.OK, {"files": modes, "commitOid": self.hub.head(repo)})
 
     def _lfs_batch(self, repo: str):
@@ -387,11 +414,15 @@ class _Handler(BaseHTTPRequestHandler):
                 ticket = secrets.token_urlsafe(24)
                 with self.hub.lock:
                     self.hub.uploads[ticket] = oid
-                entry["actions"] = {"upload": {"href": f"{self.server.url}/.lfs-upload/{oid}?ticket={ticket}",
-                                               "header": {}}}  # fmt: skip
+                entry["actions"] = {
+                    "upload": {"href": f"{self.server.url}/.lfs-upload/{oid}?ticket={ticket}", "header": {}}
+                }
             objects.append(entry)
-        self._send(HTTPStatus.OK, {"transfer": "basic", "objects": objects},
-                   headers={"Content-Type": "application/vnd.git-lfs+json"})  # fmt: skip
+        self._send(
+            HTTPStatus.OK,
+            {"transfer": "basic", "objects": objects},
+            headers={"Content-Type": "application/vnd.git-lfs+json"},
+        )
 
     def _lfs_put(self, oid: str):
         ticket = (self._query.get("ticket") or [""])[0]
@@ -436,8 +467,10 @@ class _Handler(BaseHTTPRequestHandler):
             elif key in ("deletedFile", "deletedFolder"):
                 operations.append({"kind": "delete", "path": value["path"]})
         oid = self.hub.commit(repo, operations, summary)
-        self._send(HTTPStatus.OK, {"commitUrl": f"{self.server.url}/{repo}/commit/{oid}", "commitOid": oid,
-                                   "pullRequestUrl": None})  # fmt: skip
+        self._send(
+            HTTPStatus.OK,
+            {"commitUrl": f"{self.server.url}/{repo}/commit/{oid}", "commitOid": oid, "pullRequestUrl": None},
+        )
 
     def _tag(self, repo: str, rev: str):
         self._body()
@@ -456,8 +489,19 @@ class _Handler(BaseHTTPRequestHandler):
             return self._not_found(f"repository {repo}")
         sha, tree = self.hub.snapshot(repo)
         siblings = [{"rfilename": p.relative_to(tree).as_posix()} for p in self.hub.files(tree)]
-        self._send(HTTPStatus.OK, {"id": repo, "modelId": repo, "sha": sha, "private": False,
-                                   "siblings": siblings, "tags": [], "downloads": 0, "likes": 0})  # fmt: skip
+        self._send(
+            HTTPStatus.OK,
+            {
+                "id": repo,
+                "modelId": repo,
+                "sha": sha,
+                "private": False,
+                "siblings": siblings,
+                "tags": [],
+                "downloads": 0,
+                "likes": 0,
+            },
+        )
 
     def _tree(self, repo: str, rev: str, sub: str | None = None):
         if not self.hub.repo_dir(repo).is_dir():
@@ -509,8 +553,15 @@ def _git_blob_oid(path: Path) -> str:
 class LocalHubServer:
     """`with LocalHubServer(root) as hub: ...` serves on 127.0.0.1 in a background thread; `hub.url`."""
 
-    def __init__(self, root: str | Path, port: int = 0, verbose: bool = False,
-                 tokens: dict[str, list[str]] | None = None, private_reads: bool = False, host: str = "127.0.0.1"):  # fmt: skip
+    def __init__(
+        self,
+        root: str | Path,
+        port: int = 0,
+        verbose: bool = False,
+        tokens: dict[str, list[str]] | None = None,
+        private_reads: bool = False,
+        host: str = "127.0.0.1",
+    ):
         self.hub = LocalHub(root, tokens, private_reads)
         handler = type("Handler", (_Handler,), {"hub": self.hub})
         self.httpd = ThreadingHTTPServer((host, port), handler)

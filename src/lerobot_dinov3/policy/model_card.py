@@ -43,9 +43,16 @@ def summary_section(config, steps: int | None, dataset: str | None, results: lis
     return "\n".join(lines) + "\n"
 
 
-def build_model_card(config, dataset_repo_id: str, license: str | None, tags: list[str] | None,
-                     cfg=None, dataset_meta=None, results: list[EvalResult] | None = None,
-                     steps: int | None = None):  # fmt: skip
+def build_model_card(
+    config,
+    dataset_repo_id: str,
+    license: str | None,
+    tags: list[str] | None,
+    cfg=None,
+    dataset_meta=None,
+    results: list[EvalResult] | None = None,
+    steps: int | None = None,
+):
     from huggingface_hub import ModelCard, ModelCardData
     from lerobot.policies.pretrained import _build_card_context
 

@@ -184,15 +184,21 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
     # ---- loading -------------------------------------------------------------------------------------
 
     @classmethod
-    def from_pretrained(cls, pretrained_name_or_path: str | Path, *, config: PreTrainedConfig | None = None,
-                        **kwargs):  # fmt: skip
+    def from_pretrained(cls, pretrained_name_or_path: str | Path, *, config: PreTrainedConfig | None = None, **kwargs):
         """Load a saved policy; its encoder weights come from the checkpoint, never from `pretrained_encoder`."""
         hub_kwargs = {
             k: kwargs[k]
-            for k in ("force_download", "resume_download", "proxies", "token", "cache_dir",
-                      "local_files_only", "revision")
+            for k in (
+                "force_download",
+                "resume_download",
+                "proxies",
+                "token",
+                "cache_dir",
+                "local_files_only",
+                "revision",
+            )
             if k in kwargs
-        }  # fmt: skip
+        }
         if config is None:
             config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **hub_kwargs)
         if config.is_vit and "dinov3_crop_fit" not in _saved_config(pretrained_name_or_path, hub_kwargs):

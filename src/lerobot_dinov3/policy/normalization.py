@@ -35,8 +35,9 @@ def identity_dims_from_names(features: dict[str, dict]) -> dict[str, list[int]]:
             logger.warning(
                 "The dataset's %r has no per-dimension names, so Diffusion Policy's normalization cannot tell "
                 "rotations from positions there and min-max scales all of it. Re-convert the dataset with "
-                "`lerobot-dinov3 convert` to record the names.", key,
-            )  # fmt: skip
+                "`lerobot-dinov3 convert` to record the names.",
+                key,
+            )
             continue
         found = [i for i, name in enumerate(names) if name in DP_IDENTITY_NORMALIZED_NAMES]
         if found:

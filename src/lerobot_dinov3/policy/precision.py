@@ -35,9 +35,26 @@ logger = logging.getLogger("lerobot_dinov3")
 
 # oneDNN's ISA names in increasing order, as ONEDNN_MAX_CPU_ISA (or its older name DNNL_MAX_CPU_ISA) takes
 # them; native bf16 starts at AVX512_CORE_BF16.
-_ONEDNN_ISAS = ("SSE41", "AVX", "AVX2", "AVX2_VNNI", "AVX2_VNNI_2", "AVX512_CORE", "AVX512_CORE_VNNI",
-                "AVX512_CORE_BF16", "AVX10_1_512", "AVX512_CORE_FP16", "AVX512_CORE_AMX", "AVX10_1_512_AMX",
-                "AVX512_CORE_AMX_FP16", "AVX10_1_512_AMX_FP16", "AVX10_2_512", "AVX10_2_512_AMX_2", "DEFAULT", "ALL")  # fmt: skip
+_ONEDNN_ISAS = (
+    "SSE41",
+    "AVX",
+    "AVX2",
+    "AVX2_VNNI",
+    "AVX2_VNNI_2",
+    "AVX512_CORE",
+    "AVX512_CORE_VNNI",
+    "AVX512_CORE_BF16",
+    "AVX10_1_512",
+    "AVX512_CORE_FP16",
+    "AVX512_CORE_AMX",
+    "AVX10_1_512_AMX",
+    "AVX512_CORE_AMX_FP16",
+    "AVX10_1_512_AMX_FP16",
+    "AVX10_2_512",
+    "AVX10_2_512_AMX_2",
+    "DEFAULT",
+    "ALL",
+)
 _FIRST_NATIVE_BF16_ISA = _ONEDNN_ISAS.index("AVX512_CORE_BF16")
 
 _reported: set[tuple] = set()
@@ -89,8 +106,10 @@ def cpu_model() -> str:
 
 def describe_machine() -> str:
     """One line naming the CPU and what it can do, for every figure this project reports."""
-    return (f"{cpu_model()}, {torch.get_num_threads()} threads, {cpu_bf16().describe()}, torch {torch.__version__}, "
-            f"python {platform.python_version()}")  # fmt: skip
+    return (
+        f"{cpu_model()}, {torch.get_num_threads()} threads, {cpu_bf16().describe()}, torch {torch.__version__}, "
+        f"python {platform.python_version()}"
+    )
 
 
 def bf16_is_native(device: str) -> tuple[bool, str]:
@@ -135,14 +154,20 @@ def report_precision(choice: PrecisionChoice) -> None:
     """Log the choice once per process (a policy is built several times by lerobot-train and -eval), and
     warn once where bf16 was forced onto hardware that emulates it."""
     if choice.emulated_bf16:
-        _once(("emulated", choice.device), logging.WARNING,
-              f"precision=bf16 on {choice.device}: {choice.hardware}. Emulated bf16 is typically 10-20x slower "
-              "than fp32 for this policy's convolutions and matmuls. Use --policy.precision=auto (or fp32) "
-              "unless you need bf16 numerics.")  # fmt: skip
+        _once(
+            ("emulated", choice.device),
+            logging.WARNING,
+            f"precision=bf16 on {choice.device}: {choice.hardware}. Emulated bf16 is typically 10-20x slower "
+            "than fp32 for this policy's convolutions and matmuls. Use --policy.precision=auto (or fp32) "
+            "unless you need bf16 numerics.",
+        )
     chosen = "bf16 autocast" if choice.use_amp else "fp32"
-    _once(("choice", choice), logging.INFO,
-          f"diffusion_dinov3 precision: {chosen} on {choice.device} ({platform.machine()}, {choice.hardware}); "
-          f"{choice.reason}.")  # fmt: skip
+    _once(
+        ("choice", choice),
+        logging.INFO,
+        f"diffusion_dinov3 precision: {chosen} on {choice.device} ({platform.machine()}, {choice.hardware}); "
+        f"{choice.reason}.",
+    )
 
 
 def _once(key: tuple, level: int, message: str) -> None:

@@ -76,11 +76,28 @@ def load_dinov3(source: str):
 def architecture_to_json(vit_config) -> str:
     """The checkpoint's geometry, stored in the policy config so reloading never needs the Hub."""
     keys = (
-        "patch_size", "hidden_size", "intermediate_size", "num_hidden_layers", "num_attention_heads",
-        "hidden_act", "layer_norm_eps", "rope_theta", "image_size", "num_channels", "query_bias", "key_bias",
-        "value_bias", "proj_bias", "mlp_bias", "layerscale_value", "use_gated_mlp", "num_register_tokens",
-        "pos_embed_shift", "pos_embed_jitter", "pos_embed_rescale",
-    )  # fmt: skip
+        "patch_size",
+        "hidden_size",
+        "intermediate_size",
+        "num_hidden_layers",
+        "num_attention_heads",
+        "hidden_act",
+        "layer_norm_eps",
+        "rope_theta",
+        "image_size",
+        "num_channels",
+        "query_bias",
+        "key_bias",
+        "value_bias",
+        "proj_bias",
+        "mlp_bias",
+        "layerscale_value",
+        "use_gated_mlp",
+        "num_register_tokens",
+        "pos_embed_shift",
+        "pos_embed_jitter",
+        "pos_embed_rescale",
+    )
     return json.dumps({k: getattr(vit_config, k) for k in keys}, sort_keys=True)
 
 
@@ -90,7 +107,7 @@ def architecture_to_json(vit_config) -> str:
 _TRUNK_INDEX = {"conv1": 0, "bn1": 1, "layer1": 4, "layer2": 5, "layer3": 6, "layer4": 7}
 
 
-def _read_resnet_state_dict(source: str) -> dict[str, torch.Tensor]:
+def read_resnet_state_dict(source: str) -> dict[str, torch.Tensor]:
     if source.startswith("torchvision:"):
         import torchvision
 
@@ -135,7 +152,7 @@ def load_resnet18_trunk(trunk: torch.nn.Module, source: str, keep_batchnorm: boo
     With GroupNorm (robomimic / Diffusion Policy), only the convolutions are pretrained: the BatchNorm
     statistics and affines have no GroupNorm counterpart, so the new GroupNorms start at identity.
     """
-    state = _read_resnet_state_dict(source)
+    state = read_resnet_state_dict(source)
     mapped = {}
     for key, value in state.items():
         head, _, rest = key.partition(".")

@@ -13,7 +13,7 @@ import copy
 import json
 
 import torch
-import torch.nn.functional as F  # noqa: N812
+import torch.nn.functional as F
 from lerobot.policies.diffusion import modeling_diffusion as md
 from torch import Tensor, nn
 

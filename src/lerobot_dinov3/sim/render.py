@@ -2,8 +2,8 @@
 
 robosuite's default offscreen rendering of two 84x84 cameras is slow on a CPU (Mesa llvmpipe), mostly
 because the table/floor materials are reflective (an extra mirror pass) and because MSAA is on
-(`offsamples=4`). Turning both off makes a step several times faster, with images that are almost
-identical at 84x84. Demos and evaluation must render the same way, so the demo generator calls `apply_render_setting`
+(`offsamples=4`). Turning both off makes a step much faster (benchmarks/results/sim_step.txt), with images that
+are almost identical at 84x84. Demos and evaluation must render the same way, so the demo generator calls `apply_render_setting`
 too; never tweak rendering anywhere else.
 
 The fast setting also culls, per camera and per render, the geoms whose bounding box lies outside the
