@@ -1,5 +1,5 @@
 """Every upstream internal the package touches, in one place, each pinned by a test that fails when the
-upstream version changes it. Upgrading LeRobot, transformers, robosuite, torch or submitit: run this file
+upstream version changes it. Upgrading LeRobot, transformers, robosuite, gym-pusht, torch or submitit: run this file
 first; a failure names the internal and the module of ours that relies on it.
 
 | upstream internal | used by | why |
@@ -16,6 +16,14 @@ first; a failure names the internal and the module of ours that relies on it.
 | robosuite `MjSim._render_context_offscreen`, `MjRenderContext.con` / `_set_mujoco_context_and_buffers()`, `sim.model._model` | sim/render.py | rebuild the GL context without MSAA |
 | robosuite `macros.IMAGE_CONVENTION` (global) | sim/robosuite_env.py | robomimic's vertically flipped images |
 | robosuite `MujocoEnv._check_success()`, `_get_observations(force_update)`, `sim.data._data` | envs/robomimic_env.py, sim/health.py | success, observations after a state reset, MuJoCo's warning counters |
+| robosuite `MjRenderContext.render(width, height, camera_id, segmentation)` replaced per instance; its `gl_ctx`, `scn`, `vopt`, `cam`; an attribute of ours (`_lerobot_dinov3_render_setting`) set on it | sim/render.py | render on the context's own GL context, cull unseen geoms, notice a rebuilt context |
+| robosuite `_check_success()` and `_get_observations(force_update)` from the experts too | experts/robosuite_rollout.py | success and observations of the demo being recorded |
+| LeRobot `DiffusionRgbEncoder.do_crop` (set in `__init__`, read in `forward`) | policy/vision_encoders.py | LeRobot's ResNet encoder built with the crop geometry, its own crop turned off |
+| LeRobot's package resource `lerobot.templates/lerobot_modelcard_template.md` | policy/model_card.py | the model card in LeRobot's layout |
+| transformers `DINOv3ViTAttention.forward` reads `config._attn_implementation` per call | policy/vision_encoders.py | the kernel switch takes effect after loading |
+| torch `torch._inductor.config.patch(freezing=True)` as a context manager | policy/compiled_modules.py | freezing only around a frozen backbone's calls |
+| gym-pusht `PushTEnv._setup()`, `_get_coverage()`, `_get_info()["n_contacts"]`, `_block_shapes`, `get_keypoints`, `dt`, `control_hz`, `k_p`, `k_v` | envs/pusht_env.py, experts/pusht_expert.py, experts/pusht_rollout.py | coverage, the zarr's keypoints and contacts, a private pymunk world with the env's own physics |
+| stdlib `multiprocessing.spawn` prepares a child from `sys.modules["__main__"]` | experts/parallel.py | workers start without re-importing the parent's main script |
 | submitit `SlurmExecutor._convert_parameters` / `_internal_update_parameters` / `_make_submission_file_text` / `_submitit_command_str` / `affinity` | experiments/grid_jobs.py | print the sbatch script without a cluster (`grid --dry-run`) |
 """
 
@@ -64,10 +72,33 @@ def test_lerobot_card_context():
 
 def test_transformers_attention_switch():
     from transformers import DINOv3ViTConfig
+    from transformers.models.dinov3_vit import modeling_dinov3_vit
 
     config = DINOv3ViTConfig()
     config._attn_implementation = "eager"
     assert config._attn_implementation == "eager"
+    # read at call time, so a switch after loading reaches every layer
+    assert "_attn_implementation" in inspect.getsource(modeling_dinov3_vit.DINOv3ViTAttention.forward)
+
+
+def test_ema_swap_through_modules():
+    """`self._modules["diffusion"] = ema` is what `self.diffusion` then returns (nn.Module's attribute lookup)."""
+    import torch
+
+    holder, ema = torch.nn.Module(), torch.nn.Linear(1, 1)
+    holder.diffusion = torch.nn.Linear(1, 1)
+    holder._modules["diffusion"] = ema
+    assert holder.diffusion is ema and dict(holder.named_children()) == {"diffusion": ema}
+
+
+def test_lerobot_rgb_encoder_crop_switch_and_card_template():
+    from importlib.resources import files
+
+    from lerobot.policies.diffusion.modeling_diffusion import DiffusionRgbEncoder
+
+    assert "self.do_crop" in inspect.getsource(DiffusionRgbEncoder.__init__)
+    assert "if self.do_crop" in inspect.getsource(DiffusionRgbEncoder.forward)
+    assert files("lerobot.templates").joinpath("lerobot_modelcard_template.md").is_file()
 
 
 def test_torch_cpu_and_inductor_internals():
@@ -76,6 +107,10 @@ def test_torch_cpu_and_inductor_internals():
 
     assert callable(torch.cpu._is_amx_tile_supported) and callable(torch.cpu._is_avx512_bf16_supported)
     assert hasattr(torch._inductor.config, "freezing")
+    before = torch._inductor.config.freezing
+    with torch._inductor.config.patch(freezing=not before):
+        assert torch._inductor.config.freezing is (not before)
+    assert torch._inductor.config.freezing is before
 
 
 def test_robosuite_internals():
@@ -94,6 +129,29 @@ def test_robosuite_internals():
     assert "self._data = mujoco.MjData(" in inspect.getsource(MjData.__init__)
     assert callable(MujocoEnv._check_success)
     assert "force_update" in inspect.signature(MujocoEnv._get_observations).parameters
+    assert list(inspect.signature(MjRenderContext.render).parameters) == [
+        "self", "width", "height", "camera_id", "segmentation"]  # fmt: skip
+    context = inspect.getsource(MjRenderContext)
+    for attribute in ("self.gl_ctx", "self.scn", "self.vopt", "self.cam"):
+        assert attribute in context, attribute
+    assert "__slots__" not in context  # our marker attribute can be set on it
+
+
+def test_gym_pusht_internals():
+    from gym_pusht.envs.pusht import PushTEnv
+
+    source = inspect.getsource(PushTEnv)
+    for name in ("def _setup(self)", "def _get_coverage(self)", "def _get_info(self)", "def get_keypoints"):
+        assert name in source, name
+    assert '"n_contacts"' in inspect.getsource(PushTEnv._get_info)
+    for attribute in ("self._block_shapes", "self.dt", "self.control_hz", "self.k_p", "self.k_v"):
+        assert attribute in source, attribute
+
+
+def test_spawn_prepares_children_from_the_main_module():
+    import multiprocessing.spawn
+
+    assert "sys.modules['__main__']" in inspect.getsource(multiprocessing.spawn.get_preparation_data)
 
 
 def test_submitit_script_internals():
