@@ -23,7 +23,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from lerobot_dinov3.sim.actions import abs10_to_robosuite
-from lerobot_dinov3.sim.controllers import align_controllers, arm_controller, world_goal
+from lerobot_dinov3.sim.controllers import align_controllers, delta_action_goal
 from lerobot_dinov3.sim.robosuite_env import make_replay_env
 from lerobot_dinov3.sim.rotations import axis_angle_to_rotation_6d
 from lerobot_dinov3.sim.state import eef_pose, flat_state, set_flat_state
@@ -37,15 +37,9 @@ class AbsoluteActionConverter:
         self.state_dim = flat_state(self.env).shape[0]
 
     def convert(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        robot, arm = arm_controller(self.env)
         out = np.empty((len(actions), 10), dtype=np.float64)
         for t, (state, action) in enumerate(zip(states, actions, strict=True)):
-            set_flat_state(self.env, state)
-            # Origin (base pose) and eef reference must be read from *this* state, not the previous one.
-            robot.composite_controller.update_state()
-            arm.update(force=True)
-            arm.set_goal(np.asarray(action[:6], dtype=np.float64))
-            pos, ori = world_goal(arm)
+            pos, ori = delta_action_goal(self.env, state, action)
             out[t, :3] = pos
             out[t, 3:9] = axis_angle_to_rotation_6d(Rotation.from_matrix(ori).as_rotvec())
             out[t, 9] = action[6]

@@ -36,9 +36,8 @@ from lerobot_dinov3.features import (
 )
 from lerobot_dinov3.sim.actions import abs10_to_robosuite, hold_pose_abs10
 from lerobot_dinov3.sim.health import SimHealth
-from lerobot_dinov3.sim.render import ensure_render_setting
 from lerobot_dinov3.sim.robosuite_env import check_task, make_robosuite_env
-from lerobot_dinov3.sim.state import flat_state, restore_state
+from lerobot_dinov3.sim.state import flat_state, observe
 
 logger = logging.getLogger(__name__)
 
@@ -120,13 +119,10 @@ class RobomimicEnv(gym.Env):
             # from the global numpy RNG.
             np.random.seed(seed)
         env.reset()
-        if state is not None:
-            try:
-                restore_state(env, state)
-            except ValueError as err:
-                raise ValueError(f"{self.task}: {err}") from None
-        ensure_render_setting(env.sim, self.render_setting)
-        raw = env._get_observations(force_update=True)
+        try:
+            raw = observe(env, self.render_setting, state)
+        except ValueError as err:
+            raise ValueError(f"{self.task}: {err}") from None
         self._t = 0
         self._health.reset(env.sim)
         self._obs = self._format_obs(raw)

@@ -3,9 +3,9 @@
 Rendering two 84x84 cameras costs several physics steps' worth on a CPU, and some attempts fail and are thrown
 away, so (as robomimic does for its own datasets) the expert acts in a camera-less sim and only the
 successful episodes' states are rendered afterwards, in a second sim built by `make_robosuite_env` with
-the evaluation render setting: set the stored state, forward, read robosuite's observables. That is
-exactly what the evaluation env does on `reset(options={"state": s})`, so the stored images are the
-images an evaluated policy would see in those states.
+the evaluation render setting, through `sim.state.observe`: the function the evaluation env's
+`reset(options={"state": s})` calls, so the stored images are the images an evaluated policy would see in
+those states.
 """
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ from lerobot_dinov3.experts.lift import LiftExpert
 from lerobot_dinov3.experts.seeds import model_seed
 from lerobot_dinov3.experts.square import SquareExpert
 from lerobot_dinov3.features import ROBOMIMIC_IMAGE_SIZE
-from lerobot_dinov3.sim.render import ensure_render_setting
+from lerobot_dinov3.sim.health import SimHealth
 from lerobot_dinov3.sim.robosuite_env import make_robosuite_env, robomimic_env_args
-from lerobot_dinov3.sim.state import flat_state, set_flat_state
+from lerobot_dinov3.sim.state import flat_state, observe
 
 EXPERTS = {"lift": LiftExpert, "can": CanExpert, "square": SquareExpert}
 MAX_STEPS = 400  # the evaluation horizon; an expert slower than that is not a demo worth keeping
@@ -62,6 +62,8 @@ def run_expert(
     np.random.seed(env_seed)
     obs = env.reset()
     expert = EXPERTS[task](env, rng, noise)
+    health = SimHealth()
+    health.reset(env.sim)
     states, actions, rewards = [], [], []
     streak = 0
     for _ in range(max_steps):
@@ -79,8 +81,9 @@ def run_expert(
         streak = streak + 1 if success else 0
         if streak >= SUCCESS_HOLD:
             return Rollout(True, np.array(states), np.array(actions), np.array(rewards))
-        if not np.all(np.isfinite(env.sim.data.qpos)):
-            return Rollout(False, np.array(states), np.array(actions), np.array(rewards), "NaN in qpos")
+        problem = health.check(env.sim)
+        if problem is not None:
+            return Rollout(False, np.array(states), np.array(actions), np.array(rewards), problem)
     return Rollout(False, np.array(states), np.array(actions), np.array(rewards), "timeout")
 
 
@@ -89,10 +92,7 @@ def render_states(camera_env, states: np.ndarray, render_setting: str = "fast") 
     camera_env.reset()
     frames: dict[str, list] = {}
     for state in states:
-        camera_env.sim.reset()
-        set_flat_state(camera_env, state)
-        ensure_render_setting(camera_env.sim, render_setting)
-        raw = camera_env._get_observations(force_update=True)
+        raw = observe(camera_env, render_setting, state)
         for key in (*CAMERA_KEYS, *LOWDIM_KEYS):
             frames.setdefault(key, []).append(np.array(raw[key]))
         frames.setdefault("object", []).append(np.array(raw["object-state"]))

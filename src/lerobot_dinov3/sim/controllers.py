@@ -63,12 +63,18 @@ def composite_controller_config(env_kwargs: dict, absolute: bool) -> dict:
     cfg = copy.deepcopy(cfg)
     for arm in _arm_configs(cfg):
         arm.pop("control_delta", None)
-        if absolute:
-            arm["input_type"] = "absolute"
-            arm["input_ref_frame"] = "world"
-        else:
-            arm["input_type"] = "delta"
+        set_arm_input(arm, absolute)
     return cfg
+
+
+def set_arm_input(arm: dict, absolute: bool) -> None:
+    """An arm controller config takes absolute world-frame goal poses, or deltas. Absolute goals need the
+    world input frame: with robosuite's default "base" frame a world-frame target lands ~1 m off."""
+    if absolute:
+        arm["input_type"] = "absolute"
+        arm["input_ref_frame"] = "world"
+    else:
+        arm["input_type"] = "delta"
 
 
 def arm_controller(env):
@@ -82,3 +88,17 @@ def world_goal(arm) -> tuple[np.ndarray, np.ndarray]:
     if arm.input_ref_frame == "world":
         return np.array(arm.goal_pos), np.array(arm.goal_ori)
     return arm.origin_pos + arm.origin_ori @ arm.goal_pos, arm.origin_ori @ arm.goal_ori
+
+
+def delta_action_goal(env, state, delta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The world-frame goal pose (position, rotation matrix) the arm's delta controller derives from the
+    6-d arm part of a delta action when the sim is in `state`: what that action was aiming at."""
+    from lerobot_dinov3.sim.state import set_flat_state
+
+    robot, arm = arm_controller(env)
+    set_flat_state(env, state)
+    # Origin (base pose) and eef reference must be read from *this* state, not the previous one.
+    robot.composite_controller.update_state()
+    arm.update(force=True)
+    arm.set_goal(np.asarray(delta[:6], dtype=np.float64))
+    return world_goal(arm)

@@ -18,7 +18,7 @@ from lerobot_dinov3.features import (
     ROBOMIMIC_IMAGE_SIZE,
     ROBOMIMIC_TASKS,
 )
-from lerobot_dinov3.sim.controllers import composite_controller_config
+from lerobot_dinov3.sim.controllers import composite_controller_config, set_arm_input
 from lerobot_dinov3.sim.render import apply_render_setting, choose_egl_device
 
 ROBOT = "Panda"
@@ -41,15 +41,13 @@ def check_task(task: str, action_mode: str = "delta") -> None:
 
 
 def controller_config(action_mode: str = "delta") -> dict:
-    """Panda OSC_POSE with robomimic's gains (robosuite's default_panda.json). "abs" takes world-frame goal
-    poses: with the default "base" input frame a world-frame target lands ~1 m off."""
+    """Panda OSC_POSE with robomimic's gains (robosuite's default_panda.json); "abs" takes world-frame goal
+    poses (controllers.set_arm_input)."""
     from robosuite import load_composite_controller_config
 
     config = load_composite_controller_config(controller="BASIC", robot=ROBOT)
     if action_mode == "abs":
-        arm = config["body_parts"]["right"]
-        arm["input_type"] = "absolute"
-        arm["input_ref_frame"] = "world"
+        set_arm_input(config["body_parts"]["right"], absolute=True)
     return config
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from lerobot_dinov3.sim.controllers import align_controllers
+from lerobot_dinov3.sim.render import ensure_render_setting
 
 
 def flat_state(env) -> np.ndarray:
@@ -32,6 +33,16 @@ def restore_state(env, state) -> None:
     env.sim.reset()
     set_flat_state(env, state)
     align_controllers(env)
+
+
+def observe(env, render_setting: str, state=None) -> dict:
+    """robosuite's observations (cameras rendered with `render_setting`) of the current sim state, or of
+    `state` restored as an episode start: what the evaluation env returns on reset, and what the demo
+    generator stores for each recorded state, so the two are the same images by construction."""
+    if state is not None:
+        restore_state(env, state)
+    ensure_render_setting(env.sim, render_setting)
+    return env._get_observations(force_update=True)
 
 
 def eef_pose(env, recompute: bool = False) -> tuple[np.ndarray, np.ndarray]:
