@@ -26,8 +26,8 @@ from conftest import make_robomimic_like_dataset, subprocess_env
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import grid_cli, grid_plan, grid_runner
+from lerobot_dinov3.experiments.cells import DONE, PENDING, WEIGHTS_UNAVAILABLE, Cell
 
 TOKEN = "hf_gridsecret_0123456789abcdef"
 
@@ -153,9 +153,9 @@ def test_unloadable_weights_are_reported_not_skipped(tmp_path, lift_dataset, cap
     assert code == 0
     out = capsys.readouterr().out
     assert "lift/resnet18/frozen: weights_unavailable" in out and "1 weights unavailable" in out
-    cell = C.Cell(runs.resolve(), "lift", "resnet18", "frozen")
+    cell = Cell(runs.resolve(), "lift", "resnet18", "frozen")
     status = cell.status()
-    assert status["status"] == C.WEIGHTS_UNAVAILABLE and "nowhere" in status["message"]
+    assert status["status"] == WEIGHTS_UNAVAILABLE and "nowhere" in status["message"]
     assert not cell.train_dir.exists()  # nothing was trained with random weights instead
     manifest = json.loads((runs / "grid.json").read_text())
     assert manifest["cells"] == [["lift", "resnet18", "frozen"]]
@@ -234,7 +234,7 @@ def grid_runs(tmp_path_factory, real_lift_dataset):
     import random
 
     runs = tmp_path_factory.mktemp("grid_e2e") / "runs"
-    cell = C.Cell(runs, "lift", "resnet18", "scratch")
+    cell = Cell(runs, "lift", "resnet18", "scratch")
     argv = grid_argv(real_lift_dataset, runs)
     rng = random.Random(0)
     eval_log = cell.logs_dir / f"eval_test_step_{STEPS:06d}.log"
@@ -290,7 +290,7 @@ def test_killed_training_resumes_from_its_checkpoint(grid_runs):
 def test_grid_evaluates_test_and_train_rows(grid_runs):
     runs, cell, logs = grid_runs
     assert logs["run2"][0] == 0, logs["run2"][1][-4000:]
-    assert cell.is_done() and cell.status()["status"] == C.DONE
+    assert cell.is_done() and cell.status()["status"] == DONE
     assert sorted(cell.evals()) == [("test", STEPS), ("train", STEPS)]
     for split in ("test", "train"):
         info = json.loads((cell.eval_dir(split, STEPS) / "eval_info.json").read_text())
@@ -337,7 +337,7 @@ def test_report_of_the_grid(grid_runs):
     assert len(rows) == 3
 
 
-def fake_checkpoint(cell: C.Cell, step: int) -> Path:
+def fake_checkpoint(cell: Cell, step: int) -> Path:
     path = cell.train_dir / "checkpoints" / f"{step:06d}"
     for name in ("config.json", "model.safetensors", "train_config.json"):
         (path / "pretrained_model").mkdir(parents=True, exist_ok=True)
@@ -352,7 +352,7 @@ def fake_checkpoint(cell: C.Cell, step: int) -> Path:
 
 
 def test_checkpoints_newer_than_last_are_partial(tmp_path):
-    cell = C.Cell(tmp_path, "lift", "resnet18", "scratch")
+    cell = Cell(tmp_path, "lift", "resnet18", "scratch")
     fake_checkpoint(cell, 2)
     fake_checkpoint(cell, 4)
     (cell.train_dir / "checkpoints" / "last").unlink()
@@ -422,8 +422,8 @@ def test_a_finished_cell_asked_for_more_steps_trains_on(tmp_path, lift_dataset, 
     (last / "pretrained_model" / "train_config.json").write_text(json.dumps({"policy": {"scheduler_name": "cosine"}}))
     cell.mark_done(steps=4, eval_steps=[4])
 
-    assert grid_runner.run_cell(plan, cell, progress, {}) == C.DONE
-    assert ran == [("train", C.PENDING), ("eval",)]  # reopened before training: a kill now leaves it resumable
+    assert grid_runner.run_cell(plan, cell, progress, {}) == DONE
+    assert ran == [("train", PENDING), ("eval",)]  # reopened before training: a kill now leaves it resumable
     assert cell.status()["steps"] == 8 and cell.status()["eval_steps"] == [4, 8]
     assert any("finished earlier with 4 steps; training on to 8" in s for s in said)
     assert any("(cosine)" in s and "jumps" in s for s in said)  # a step-dependent schedule is called out
@@ -437,7 +437,7 @@ def test_a_finished_cell_asked_for_more_steps_trains_on(tmp_path, lift_dataset, 
 
 
 def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path):
-    cell = C.Cell(tmp_path, "lift", "resnet18", "scratch")
+    cell = Cell(tmp_path, "lift", "resnet18", "scratch")
     for step in (2, 4):
         path = fake_checkpoint(cell, step)
         (path / "training_state" / "optimizer_state.safetensors").write_text("x")
@@ -458,7 +458,7 @@ def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
     from lerobot_dinov3.experiments.grid_runner import resume_point
 
     _, finished, _ = grid_runs
-    cell = C.Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
+    cell = Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
     shutil.copytree(finished.train_dir, cell.train_dir, symlinks=True)
     torn = cell.train_dir / "checkpoints" / f"{STEPS:06d}" / damaged
     torn.write_bytes(torn.read_bytes()[: torn.stat().st_size // 3])

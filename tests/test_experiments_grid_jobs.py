@@ -23,8 +23,8 @@ import pytest
 import torch
 
 from conftest import subprocess_env
-from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock, holder
+from lerobot_dinov3.experiments.cells import FAILED, GRID_MANIFEST, PENDING, RUNNING, Cell, write_json_atomic
 from test_experiments_grid import SAVE_EVERY, STEPS, grid_argv, main_captured
 
 
@@ -57,7 +57,7 @@ def test_a_cell_has_one_runner_and_a_dead_runner_leaves_no_lock(tmp_path):
 
 def test_a_cell_being_run_elsewhere_is_skipped_untouched(tmp_path, real_lift_dataset):
     runs = tmp_path / "runs"
-    cell = C.Cell(runs, "lift", "resnet18", "scratch")
+    cell = Cell(runs, "lift", "resnet18", "scratch")
     with CellLock(cell.dir, launcher="slurm", job_id="31"):
         code, output = main_captured(grid_argv(real_lift_dataset, runs) + ["--no-progress"])
     assert code == 1, output
@@ -70,17 +70,15 @@ def test_status_reads_the_run_directory(tmp_path, capsys):
 
     runs = tmp_path / "runs"
     done, failed, running, pending, interrupted, not_run = (
-        C.Cell(runs, "lift", encoder, regime) for encoder in ("resnet18", "dinov3_vits16")
+        Cell(runs, "lift", encoder, regime) for encoder in ("resnet18", "dinov3_vits16")
         for regime in ("scratch", "frozen", "finetune"))  # fmt: skip
     done.mark_done(steps=8)
-    failed.set_status(
-        C.FAILED, f"lerobot-train exited with 1 (CUDA out of memory); see {failed.logs_dir / 'train.log'}"
-    )
-    running.set_status(C.RUNNING, "training to step 8")
-    pending.set_status(C.PENDING, "submitted as job 77", job_id="77", launcher="slurm")
-    C.write_json_atomic(runs / "jobs.json", {pending.name: {"job_id": "77", "launcher": "slurm"}})
-    interrupted.set_status(C.RUNNING, "evaluating test rows at step 8")
-    C.write_json_atomic(runs / C.GRID_MANIFEST, {"cells": [[c.task, c.encoder, c.regime] for c in (
+    failed.set_status(FAILED, f"lerobot-train exited with 1 (CUDA out of memory); see {failed.logs_dir / 'train.log'}")
+    running.set_status(RUNNING, "training to step 8")
+    pending.set_status(PENDING, "submitted as job 77", job_id="77", launcher="slurm")
+    write_json_atomic(runs / "jobs.json", {pending.name: {"job_id": "77", "launcher": "slurm"}})
+    interrupted.set_status(RUNNING, "evaluating test rows at step 8")
+    write_json_atomic(runs / GRID_MANIFEST, {"cells": [[c.task, c.encoder, c.regime] for c in (
         done, failed, running, pending, interrupted, not_run)]})  # fmt: skip
     with CellLock(running.dir, launcher="slurm", job_id="78"):
         assert main(["grid", "--status", str(runs)]) == 0
@@ -135,8 +133,8 @@ def test_slurm_submission_is_the_sbatch_script_submitit_writes(tmp_path, real_li
         assert line in script.splitlines(), (line, script)
     assert re.search(r"srun .* -u -m submitit\.core\._submit .*\.submitit/%j", script)
     assert (runs / ".submitit" / "4242" / "4242_submitted.pkl").is_file()
-    cell = C.Cell(runs, "lift", "resnet18", "scratch")
-    assert cell.status()["status"] == C.PENDING and cell.status()["job_id"] == "4242"
+    cell = Cell(runs, "lift", "resnet18", "scratch")
+    assert cell.status()["status"] == PENDING and cell.status()["job_id"] == "4242"
     assert json.loads((runs / "jobs.json").read_text())[cell.name]["job_id"] == "4242"
 
 
@@ -170,7 +168,7 @@ def _report_rows(runs: Path) -> list[dict]:
     return list(csv.DictReader((runs / "report" / "cells.csv").open()))
 
 
-def _preempt(job_pid: int, cell: C.Cell) -> None:
+def _preempt(job_pid: int, cell: Cell) -> None:
     """Preempt a running cell's job as SLURM does: SIGUSR2 to the job, and its processes killed once it has
     requeued itself. The training processes are held (SIGSTOP) from the moment the first checkpoint is seen,
     so that the tiny training cannot finish its last steps while the signal is being handled."""
@@ -181,7 +179,7 @@ def _preempt(job_pid: int, cell: C.Cell) -> None:
         proc.send_signal(signal.SIGSTOP)
     os.kill(job_pid, signal.SIGUSR2)
     deadline = time.monotonic() + 120
-    while cell.status().get("status") != C.PENDING and time.monotonic() < deadline:
+    while cell.status().get("status") != PENDING and time.monotonic() < deadline:
         time.sleep(0.05)
     for proc in training:
         with contextlib.suppress(psutil.NoSuchProcess):
@@ -195,7 +193,7 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
     share nothing but the dataset), with --launcher local."""
     root = tmp_path_factory.mktemp("grid_jobs")
     jobs_runs, local_runs = root / "jobs", root / "local"
-    scratch, frozen = (C.Cell(jobs_runs, "lift", encoder, regime) for encoder, regime in CELLS)
+    scratch, frozen = (Cell(jobs_runs, "lift", encoder, regime) for encoder, regime in CELLS)
     argv = _two_cells(real_lift_dataset, jobs_runs, pretrained_dirs["resnet18"])
     seen = {"both_running": False, "preempted_at": None}
     local_argv = _two_cells(real_lift_dataset, local_runs, pretrained_dirs["resnet18"])
@@ -242,14 +240,14 @@ def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, 
     assert seen["preempted_at"] == [SAVE_EVERY], seen
     jobs = json.loads((runs / "jobs.json").read_text())
     assert len({entry["job_id"] for entry in jobs.values()}) == 2
-    scratch = C.Cell(runs, "lift", "resnet18", "scratch")
+    scratch = Cell(runs, "lift", "resnet18", "scratch")
     train_log = (scratch.logs_dir / "train.log").read_text()
     assert "===== interrupted; the command was terminated" in train_log
     assert f"===== grid: resuming from checkpoint {SAVE_EVERY:06d}" in train_log
     submitit_log = "".join(p.read_text() for p in (runs / ".submitit").rglob("*_log.*"))
     assert "Requeued job" in submitit_log
     for encoder, regime in CELLS:
-        cell = C.Cell(runs, "lift", encoder, regime)
+        cell = Cell(runs, "lift", encoder, regime)
         assert cell.is_done(), cell.status()
         assert sorted(cell.evals()) == [("test", STEPS)]
         state = json.loads((cell.checkpoints()[STEPS] / "training_state" / "training_step.json").read_text())
@@ -257,7 +255,7 @@ def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, 
         assert holder(cell.dir) is None
     assert "Effective batch size: 2 x 2 = 4" in (scratch.logs_dir / "train.log").read_text()
     # Two DDP processes train the frozen cell as one would: the backbone is untouched, the EMA has moved.
-    frozen = C.Cell(runs, "lift", "resnet18", "frozen")
+    frozen = Cell(runs, "lift", "resnet18", "frozen")
     policy = DiffusionDinov3Policy.from_pretrained(frozen.checkpoints()[STEPS] / "pretrained_model")
     assert int(policy.ema.step) == STEPS
     reference = pretrained_reference("resnet18", "frozen", pretrained_dirs)

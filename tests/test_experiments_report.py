@@ -12,7 +12,14 @@ import pytest
 
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import cells as C
+from lerobot_dinov3.experiments.cells import (
+    FAILED,
+    GRID_MANIFEST,
+    RUNNING,
+    WEIGHTS_UNAVAILABLE,
+    Cell,
+    write_json_atomic,
+)
 from lerobot_dinov3.experiments.paper_table import PAPER_TABLE_I
 from lerobot_dinov3.stats import wilson_interval
 
@@ -31,17 +38,17 @@ def eval_info(path: Path, successes: int, n: int, coverage: float, videos: int =
 @pytest.fixture
 def runs(tmp_path) -> Path:
     runs = tmp_path / "runs"
-    lift = C.Cell(runs, "lift", "resnet18", "scratch")
+    lift = Cell(runs, "lift", "resnet18", "scratch")
     eval_info(lift.eval_dir("test", 100), 3, 10, 0.3)
     eval_info(lift.eval_dir("test", 200), 8, 10, 0.8, videos=2)
     eval_info(lift.eval_dir("train", 200), 6, 6, 1.0)
     lift.mark_done(steps=200, episodes={"test": 10, "train": 6})
-    pusht = C.Cell(runs, "pusht", "dinov3_vits16", "finetune")
+    pusht = Cell(runs, "pusht", "dinov3_vits16", "finetune")
     eval_info(pusht.eval_dir("test", 50), 1, 5, 0.62)
     pusht.mark_done(steps=50, episodes={"test": 5}, pretrained="/labs/dinov3-copy")
-    C.Cell(runs, "lift", "dinov3_vits16", "frozen").set_status(C.WEIGHTS_UNAVAILABLE, "gated repo; log in")
-    C.Cell(runs, "lift", "resnet18", "finetune").set_status(C.FAILED, "lerobot-train exited with 1")
-    C.write_json_atomic(runs / C.GRID_MANIFEST, {"cells": [["lift", "resnet18", "frozen"]], "runs": []})
+    Cell(runs, "lift", "dinov3_vits16", "frozen").set_status(WEIGHTS_UNAVAILABLE, "gated repo; log in")
+    Cell(runs, "lift", "resnet18", "finetune").set_status(FAILED, "lerobot-train exited with 1")
+    write_json_atomic(runs / GRID_MANIFEST, {"cells": [["lift", "resnet18", "frozen"]], "runs": []})
     return runs
 
 
@@ -101,7 +108,7 @@ def test_report_csv_files(runs):
     assert [(r["step"], r["successes"], r["selected"]) for r in curve] == [("100", "3", ""), ("200", "8", "yes")]
     low, high = wilson_interval(3, 10)
     assert (float(curve[0]["ci_low"]), float(curve[0]["ci_high"])) == pytest.approx((low, high), abs=1e-4)
-    unavailable = [r for r in cells if r["status"] == C.WEIGHTS_UNAVAILABLE]
+    unavailable = [r for r in cells if r["status"] == WEIGHTS_UNAVAILABLE]
     assert unavailable and all(r["step"] == "" for r in unavailable)
 
 
@@ -118,7 +125,7 @@ def test_report_plots_are_pngs(runs):
 
 def test_select_best_checkpoint(tmp_path):
     runs = tmp_path / "runs"
-    cell = C.Cell(runs, "can", "resnet18", "scratch")
+    cell = Cell(runs, "can", "resnet18", "scratch")
     eval_info(cell.eval_dir("test", 10), 9, 10, 0.9)
     eval_info(cell.eval_dir("test", 20), 4, 10, 0.4)
     cell.mark_done(steps=20)
@@ -131,9 +138,9 @@ def test_select_best_checkpoint(tmp_path):
 
 def test_partial_cell_is_labelled(tmp_path):
     runs = tmp_path / "runs"
-    cell = C.Cell(runs, "square", "resnet18", "scratch")
+    cell = Cell(runs, "square", "resnet18", "scratch")
     eval_info(cell.eval_dir("test", 10), 1, 2, 0.5)
-    cell.set_status(C.RUNNING, "evaluating train rows at step 10")
+    cell.set_status(RUNNING, "evaluating train rows at step 10")
     main(["report", str(runs), "--no-plots"])
     md = (runs / "report" / "report.md").read_text()
     assert "0.50 [0.09, 0.91] (1/2) (in progress or interrupted) · paper 1.00" in md

@@ -30,8 +30,8 @@ from pathlib import Path
 
 from lerobot_dinov3.atomic_output import sigterm_as_interrupt
 from lerobot_dinov3.cli_args import add_repeatable
-from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import study
+from lerobot_dinov3.experiments.cells import DONE, FAILED, NOT_RUN, WEIGHTS_UNAVAILABLE
 from lerobot_dinov3.experiments.grid_plan import find_scripts, make_plan, print_plan
 from lerobot_dinov3.experiments.grid_runner import BUSY, Progress, run_locked_cell, write_manifest
 
@@ -154,24 +154,24 @@ def run(args) -> int:
                 progress.bar.reset(total=len(jobs))  # the bar counts this call's jobs
             grid_jobs.wait(jobs, progress, cancel_on_interrupt=args.launcher == "submitit-local")
             for cell in plan.cells:
-                outcome = cell.status().get("status", C.NOT_RUN) if cell.name in jobs else "skipped"
+                outcome = cell.status().get("status", NOT_RUN) if cell.name in jobs else "skipped"
                 outcomes.setdefault(outcome, []).append(cell.name)
         else:
             for cell in plan.cells:
                 outcome = run_locked_cell(plan, cell, "local", progress=progress)
                 outcomes.setdefault(outcome, []).append(cell.name)
-                message = cell.status().get("message", "") if outcome in (C.FAILED, C.WEIGHTS_UNAVAILABLE) else ""
+                message = cell.status().get("message", "") if outcome in (FAILED, WEIGHTS_UNAVAILABLE) else ""
                 progress.write(f"{cell.name}: {outcome}" + (f": {message}" if message else ""))
                 progress.advance()
-    order = (C.DONE, "skipped", BUSY, C.WEIGHTS_UNAVAILABLE, C.FAILED)
+    order = (DONE, "skipped", BUSY, WEIGHTS_UNAVAILABLE, FAILED)
     parts = [f"{len(v)} {k.replace('_', ' ')}" for k in order for v in [outcomes.get(k)] if v]
     parts += [f"{len(v)} {k}" for k, v in outcomes.items() if k not in order]
     print(
         f"grid: {len(plan.cells)} cells: {', '.join(parts)}. Results in {plan.runs_dir}; "
         f"tables: lerobot-dinov3 report {plan.runs_dir}"
     )
-    for key in (C.WEIGHTS_UNAVAILABLE, C.FAILED):
+    for key in (WEIGHTS_UNAVAILABLE, FAILED):
         if outcomes.get(key):
             print(f"grid: {key.replace('_', ' ')}: {', '.join(outcomes[key])} (reason in each cell's status.json)")
-    unfinished = set(outcomes) - {C.DONE, "skipped", C.WEIGHTS_UNAVAILABLE}
+    unfinished = set(outcomes) - {DONE, "skipped", WEIGHTS_UNAVAILABLE}
     return 1 if unfinished else 0

@@ -26,8 +26,8 @@ from pathlib import Path
 
 from lerobot_dinov3.cli_args import add_repeatable
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments.cell_lock import describe_holder, holder
+from lerobot_dinov3.experiments.cells import FAILED, PENDING, Cell, write_json_atomic
 
 LAUNCHERS = ("local", "slurm", "submitit-local")
 JOBS_FILE = "jobs.json"
@@ -161,7 +161,7 @@ class CellJob:
         cell = next(c for c in plan.cells if c.name == self.cell_name)
         job_id = submitit.JobEnvironment().job_id
         outcome = run_locked_cell(plan, cell, launcher=self.args.launcher, job_id=job_id)
-        if outcome == C.FAILED:
+        if outcome == FAILED:
             raise RuntimeError(f"{cell.name}: {cell.status().get('message', 'failed')}")
         return outcome
 
@@ -175,7 +175,7 @@ class CellJob:
         if not cell.is_done():
             job_id = submitit.JobEnvironment().job_id
             cell.set_status(
-                C.PENDING,
+                PENDING,
                 f"job {job_id} preempted or at its time limit; requeued, resumes from the last checkpoint",
                 job_id=job_id,
                 launcher=self.args.launcher,
@@ -202,7 +202,7 @@ def submit(plan, args, say) -> dict[str, object]:
             say(f"{cell.name}: being run by {describe_holder(running)}, skipped")
             continue
         previous = jobs_record.get(cell.name)
-        if previous and args.launcher == "slurm" and cell.status().get("status") == C.PENDING:
+        if previous and args.launcher == "slurm" and cell.status().get("status") == PENDING:
             state = slurm_state(plan.runs_dir, previous["job_id"])
             if state in ("PENDING", "REQUEUED", "RUNNING", "CONFIGURING", "RESIZING", "SUSPENDED"):
                 say(f"{cell.name}: job {previous['job_id']} is {state.lower()}, not submitted again")
@@ -210,7 +210,7 @@ def submit(plan, args, say) -> dict[str, object]:
         executor.update_parameters(name=job_name(cell))
         job = executor.submit(CellJob(args, cell.name))
         cell.dir.mkdir(parents=True, exist_ok=True)
-        cell.set_status(C.PENDING, f"submitted as job {job.job_id}", job_id=job.job_id, launcher=args.launcher)
+        cell.set_status(PENDING, f"submitted as job {job.job_id}", job_id=job.job_id, launcher=args.launcher)
         folder = str(job_folder(plan.runs_dir, args.launcher)).replace("%j", job.job_id)
         jobs_record[cell.name] = {
             "job_id": job.job_id,
@@ -218,7 +218,7 @@ def submit(plan, args, say) -> dict[str, object]:
             "submitted": time.time(),
             "folder": folder,
         }
-        C.write_json_atomic(plan.runs_dir / JOBS_FILE, jobs_record)
+        write_json_atomic(plan.runs_dir / JOBS_FILE, jobs_record)
         say(f"{cell.name}: submitted as job {job.job_id}")
         jobs[cell.name] = job
     return jobs
@@ -277,5 +277,5 @@ def sbatch_script(plan, args) -> str:
     return executor._make_submission_file_text(executor._submitit_command_str, "<uid>")
 
 
-def job_name(cell: C.Cell) -> str:
+def job_name(cell: Cell) -> str:
     return f"lerobot-dinov3:{cell.name}"

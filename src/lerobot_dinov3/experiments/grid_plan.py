@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import study
+from lerobot_dinov3.experiments.cells import Cell
 
 
 def _comma_list(value: str, valid, what: str) -> list[str]:
@@ -100,7 +100,7 @@ def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInf
 @dataclass
 class Plan:
     runs_dir: Path
-    cells: list[C.Cell]
+    cells: list[Cell]
     datasets: dict[str, DatasetInfo]
     steps: dict[str, int]
     save_every: dict[str, int]
@@ -192,7 +192,7 @@ def make_plan(args) -> Plan:
                 if not path.is_file():
                     raise UserError(f"config {path} not found")
     runs_dir = args.out.resolve()
-    cells = [C.Cell(runs_dir, t, e, r) for t in tasks for e in encoders for r in regimes]
+    cells = [Cell(runs_dir, t, e, r) for t in tasks for e in encoders for r in regimes]
     return Plan(
         runs_dir, cells, datasets, steps, save_every, eval_steps, splits, episodes, pretrained, args, config_dir
     )
@@ -227,7 +227,7 @@ def _free_port() -> int:
         return sock.getsockname()[1]
 
 
-def train_command(plan: Plan, cell: C.Cell, resume_from: Path | None) -> list[str]:
+def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]:
     ds = plan.datasets[cell.task]
     cmd = launcher_prefix(plan)
     if resume_from is not None:
@@ -260,7 +260,7 @@ def train_command(plan: Plan, cell: C.Cell, resume_from: Path | None) -> list[st
     return cmd + list(plan.args.train_arg)
 
 
-def eval_command(plan: Plan, cell: C.Cell, checkpoint: Path, split: str, out: Path) -> list[str]:
+def eval_command(plan: Plan, cell: Cell, checkpoint: Path, split: str, out: Path) -> list[str]:
     ds = plan.datasets[cell.task]
     spec = study.TASKS[cell.task]
     cmd = [

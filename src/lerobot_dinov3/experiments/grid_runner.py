@@ -13,7 +13,16 @@ import shutil
 import time
 from pathlib import Path
 
-from lerobot_dinov3.experiments import cells as C
+from lerobot_dinov3.experiments.cells import (
+    DONE,
+    FAILED,
+    GRID_MANIFEST,
+    RUNNING,
+    WEIGHTS_UNAVAILABLE,
+    Cell,
+    read_manifest,
+    write_json_atomic,
+)
 from lerobot_dinov3.experiments.grid_plan import Plan, eval_command, train_command
 
 _STEP = re.compile(r"\bstep:(\d+)\b")
@@ -63,7 +72,7 @@ def _first_error_line(log: Path, markers: tuple[str, ...] = ("Error", "error:"))
     return (hits[-1] if hits else (lines[-1] if lines else ""))[:500]
 
 
-def resume_point(cell: C.Cell, say) -> Path | None:
+def resume_point(cell: Cell, say) -> Path | None:
     """The newest complete checkpoint whose files all load. A newer one that does not (torn by a kill
     mid-save, or damaged since) is deleted and `checkpoints/last` pointed at the one before, which the
     resumed run then continues from."""
@@ -84,7 +93,7 @@ def resume_point(cell: C.Cell, say) -> Path | None:
     return None
 
 
-def train_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> tuple[str, str]:
+def train_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[str, str]:
     """Bring the cell's training to its final step. Returns (status, message); status '' means trained."""
     from lerobot_dinov3.experiments.logged_run import log_tail, run_logged
     from lerobot_dinov3.experiments.weights import weights_failure
@@ -104,7 +113,7 @@ def train_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> tuple
         with log.open("a") as f:
             f.write(f"\n===== grid: resuming from checkpoint {resume_from.name} (step {int(resume_from.name)})\n")
         progress.write(f"{cell.name}: resuming training from step {int(resume_from.name)}")
-    cell.set_status(C.RUNNING, f"training to step {final}")
+    cell.set_status(RUNNING, f"training to step {final}")
 
     def on_line(line: str) -> None:
         match = _STEP.search(line)
@@ -116,21 +125,21 @@ def train_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> tuple
     if code != 0:
         problem = weights_failure(log_tail(log, 200).splitlines())
         if problem is not None:
-            return C.WEIGHTS_UNAVAILABLE, problem
-        return C.FAILED, f"lerobot-train exited with {code} ({_first_error_line(log)}); see {log}"
+            return WEIGHTS_UNAVAILABLE, problem
+        return FAILED, f"lerobot-train exited with {code} ({_first_error_line(log)}); see {log}"
     checkpoints = cell.checkpoints()
     if not checkpoints or max(checkpoints) < final:
-        return C.FAILED, f"lerobot-train finished without a step-{final} checkpoint; see {log}"
+        return FAILED, f"lerobot-train finished without a step-{final} checkpoint; see {log}"
     return "", ""
 
 
-def eval_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> tuple[str, str]:
+def eval_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[str, str]:
     from lerobot_dinov3.experiments.logged_run import run_logged
 
     checkpoints = cell.checkpoints()
     for step in plan.eval_steps[cell.task]:
         if step not in checkpoints:
-            return C.FAILED, f"checkpoint {step} is missing; cannot evaluate it"
+            return FAILED, f"checkpoint {step} is missing; cannot evaluate it"
         for split in plan.splits:
             out = cell.eval_dir(split, step)
             if (out / "eval_info.json").is_file():
@@ -138,18 +147,18 @@ def eval_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> tuple[
             if out.exists():
                 shutil.rmtree(out)  # an evaluation that was interrupted
             log = cell.logs_dir / f"eval_{split}_step_{step:06d}.log"
-            cell.set_status(C.RUNNING, f"evaluating {split} rows at step {step}")
+            cell.set_status(RUNNING, f"evaluating {split} rows at step {step}")
             progress.note(f"{cell.name} eval {split} @{step}")
             code = run_logged(eval_command(plan, cell, checkpoints[step], split, out), log, env)
             if code != 0 or not (out / "eval_info.json").is_file():
                 return (
-                    C.FAILED,
+                    FAILED,
                     f"lerobot-eval ({split}, step {step}) exited with {code} ({_first_error_line(log)}); see {log}",
                 )
     return "", ""
 
 
-def prune_training_state(cell: C.Cell) -> None:
+def prune_training_state(cell: Cell) -> None:
     """Keep each non-final checkpoint's policy (evaluated, pushable) and its training_step.json; drop the
     rest of training_state/, which only a resume reads, and a resume only ever starts from the latest."""
     checkpoints = cell.checkpoints()
@@ -164,7 +173,7 @@ def prune_training_state(cell: C.Cell) -> None:
 _STEP_FREE_SCHEDULES = ("constant", "constant_with_warmup")
 
 
-def _extend_finished_cell(plan: Plan, cell: C.Cell, progress: Progress) -> bool:
+def _extend_finished_cell(plan: Plan, cell: Cell, progress: Progress) -> bool:
     """A finished cell asked for more steps than it has trains on from its last checkpoint (which keeps
     its optimizer state: pruning spares the last one), so a run can grow across sessions; its finished
     evaluations are kept. Asked for the same or fewer steps, it stays finished. Returns whether it reopened."""
@@ -189,7 +198,7 @@ def _extend_finished_cell(plan: Plan, cell: C.Cell, progress: Progress) -> bool:
     return True
 
 
-def _scheduler_name(cell: C.Cell) -> str | None:
+def _scheduler_name(cell: Cell) -> str | None:
     import json
 
     checkpoints = cell.checkpoints()
@@ -200,7 +209,7 @@ def _scheduler_name(cell: C.Cell) -> str | None:
         return None
 
 
-def run_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> str:
+def run_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> str:
     from lerobot_dinov3.experiments.weights import pretrained_weights_problem
 
     if cell.is_done() and not _extend_finished_cell(plan, cell, progress):
@@ -211,8 +220,8 @@ def run_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> str:
         progress.note(f"{cell.name} checking weights")
         problem = pretrained_weights_problem(cell.encoder, source)
         if problem:
-            cell.set_status(C.WEIGHTS_UNAVAILABLE, problem, source=source)
-            return C.WEIGHTS_UNAVAILABLE
+            cell.set_status(WEIGHTS_UNAVAILABLE, problem, source=source)
+            return WEIGHTS_UNAVAILABLE
     status, message = train_cell(plan, cell, progress, env)
     if not status:
         status, message = eval_cell(plan, cell, progress, env)
@@ -232,11 +241,11 @@ def run_cell(plan: Plan, cell: C.Cell, progress: Progress, env: dict) -> str:
         action_space=ds.action_mode,
         pretrained=source,
     )
-    return C.DONE
+    return DONE
 
 
 def run_locked_cell(
-    plan: Plan, cell: C.Cell, launcher: str = "local", job_id: str | None = None, progress: Progress | None = None
+    plan: Plan, cell: Cell, launcher: str = "local", job_id: str | None = None, progress: Progress | None = None
 ) -> str:
     """`run_cell` as the cell's only runner; 'busy' (and nothing touched) if another process runs it."""
     from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock
@@ -253,7 +262,7 @@ def run_locked_cell(
 
 def write_manifest(plan: Plan) -> None:
     """Record what was asked, merged with earlier calls, so the report can show cells not run yet."""
-    manifest = C.read_manifest(plan.runs_dir)
+    manifest = read_manifest(plan.runs_dir)
     cells = {tuple(c) for c in manifest.get("cells", [])} | {(c.task, c.encoder, c.regime) for c in plan.cells}
     runs = manifest.get("runs", [])
     runs.append(
@@ -270,4 +279,4 @@ def write_manifest(plan: Plan) -> None:
             "pretrained": plan.pretrained,
         }
     )
-    C.write_json_atomic(plan.runs_dir / C.GRID_MANIFEST, {"cells": sorted(cells), "runs": runs})
+    write_json_atomic(plan.runs_dir / GRID_MANIFEST, {"cells": sorted(cells), "runs": runs})

@@ -11,11 +11,20 @@ from __future__ import annotations
 from pathlib import Path
 
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments.cell_lock import describe_holder, holder
+from lerobot_dinov3.experiments.cells import (
+    DONE,
+    FAILED,
+    PENDING,
+    RUNNING,
+    WEIGHTS_UNAVAILABLE,
+    Cell,
+    cells_under,
+    read_manifest,
+)
 
 
-def cell_state(cell: C.Cell, jobs: dict) -> tuple[str, str]:
+def cell_state(cell: Cell, jobs: dict) -> tuple[str, str]:
     """(state, detail) of one cell."""
     from lerobot_dinov3.eval_results import find_eval_results
 
@@ -26,16 +35,16 @@ def cell_state(cell: C.Cell, jobs: dict) -> tuple[str, str]:
     if running is not None:
         return "running", f"{describe_holder(running)}; {status.get('message', '')}; {last}"
     state = status["status"]
-    if state == C.DONE:
+    if state == DONE:
         finished = [r for r in find_eval_results(cell.dir) if r.name.startswith("eval/test_step_")]
         result = ""
         if finished:
             final = max(finished, key=lambda r: r.name)
             result = f"; test success {final.successes}/{final.n_episodes} at step {int(final.name.rsplit('_', 1)[1])}"
         return "done", f"{status.get('steps', '?')} steps{result}"
-    if state in (C.FAILED, C.WEIGHTS_UNAVAILABLE):
+    if state in (FAILED, WEIGHTS_UNAVAILABLE):
         return state, status.get("message", "")
-    if state == C.PENDING:
+    if state == PENDING:
         job = jobs.get(cell.name, {})
         job_id = status.get("job_id") or job.get("job_id")
         detail = status.get("message", "")
@@ -44,7 +53,7 @@ def cell_state(cell: C.Cell, jobs: dict) -> tuple[str, str]:
 
             detail += f"; SLURM state: {slurm_state(cell.runs_dir, job_id)}"
         return "pending", f"{detail}; {last}"
-    if state == C.RUNNING:
+    if state == RUNNING:
         return "interrupted", (
             f"its runner is gone (was: {status.get('message', '')}); {last}; run the grid command again to resume"
         )
@@ -56,8 +65,8 @@ def print_status(runs_dir: Path) -> int:
 
     if not runs_dir.is_dir():
         raise UserError(f"{runs_dir} does not exist; pass the RUNS_DIR of a grid (its --out)")
-    manifest = C.read_manifest(runs_dir)
-    cells = {C.Cell(runs_dir, *key) for key in manifest.get("cells", [])} | set(C.cells_under(runs_dir))
+    manifest = read_manifest(runs_dir)
+    cells = {Cell(runs_dir, *key) for key in manifest.get("cells", [])} | set(cells_under(runs_dir))
     if not cells:
         raise UserError(f"{runs_dir} holds no grid cells (no grid.json, no <task>/<encoder>/<regime>/status.json)")
     jobs = read_jobs(runs_dir)

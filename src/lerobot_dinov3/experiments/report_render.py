@@ -7,7 +7,7 @@ import io
 import os
 from pathlib import Path
 
-from lerobot_dinov3.experiments import cells as C
+from lerobot_dinov3.experiments.cells import DONE
 from lerobot_dinov3.experiments.paper_table import PAPER_ROLLOUTS, REGIME_LABELS
 from lerobot_dinov3.experiments.report_tables import STATE_TEXT, TABLE_COLUMNS, budget_lines
 
@@ -58,7 +58,7 @@ def markdown_report(runs_dir: Path, out: Path, results: dict, rows: list[dict], 
         "",
         markdown_table(rows),
     ]
-    problems = [r for r in sorted(results.values(), key=lambda r: r.cell.name) if r.state != C.DONE]
+    problems = [r for r in sorted(results.values(), key=lambda r: r.cell.name) if r.state != DONE]
     if problems:
         parts += ["## Cells without a complete result", ""]
         for res in problems:

@@ -6,20 +6,20 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import study
+from lerobot_dinov3.experiments.cells import DONE, FAILED, NOT_RUN, PENDING, RUNNING, WEIGHTS_UNAVAILABLE, read_manifest
 from lerobot_dinov3.experiments.paper_table import ARCHITECTURES, REGIME_LABELS, SPLIT_LABELS, TASK_LABELS, paper_value
 from lerobot_dinov3.experiments.results import CellResults, ci
 from lerobot_dinov3.stats import format_rate
 
 TABLE_COLUMNS = ["Task", "Architecture", "Split", "No Pretrained", "Dataset", "Parameters", "Frozen", "Finetuning"]
 STATE_TEXT = {
-    C.NOT_RUN: "not run",
-    C.FAILED: "failed",
-    C.WEIGHTS_UNAVAILABLE: "weights unavailable",
-    C.RUNNING: "in progress or interrupted",
-    C.PENDING: "pending",
-    C.DONE: "no result",
+    NOT_RUN: "not run",
+    FAILED: "failed",
+    WEIGHTS_UNAVAILABLE: "weights unavailable",
+    RUNNING: "in progress or interrupted",
+    PENDING: "pending",
+    DONE: "no result",
 }
 PAPER_COLUMNS = [f"{REGIME_LABELS[r]} (paper)" for r in study.REGIMES]
 
@@ -27,7 +27,7 @@ PAPER_COLUMNS = [f"{REGIME_LABELS[r]} (paper)" for r in study.REGIMES]
 def measured_text(res: CellResults | None, split: str, select: str) -> str:
     """Our number for one Table I cell: '0.80 [0.49, 0.94] (8/10)', plus coverage on Push-T, or the state."""
     if res is None:
-        return STATE_TEXT[C.NOT_RUN]
+        return STATE_TEXT[NOT_RUN]
     chosen = res.selected(split, select)
     if chosen is None:
         return STATE_TEXT.get(res.state, res.state)
@@ -35,7 +35,7 @@ def measured_text(res: CellResults | None, split: str, select: str) -> str:
     text = format_rate(result.successes, result.n_episodes)
     if res.cell.task == "pusht":
         text += f"; coverage {result.avg_max_reward:.2f}"
-    if res.state != C.DONE:
+    if res.state != DONE:
         text += f" ({STATE_TEXT.get(res.state, res.state)})"
     return text
 
@@ -127,7 +127,7 @@ def cell_rows(results: dict, select: str) -> list[dict[str, str]]:
 
 def budget_lines(runs_dir: Path, results: dict) -> list[str]:
     lines = []
-    done = [r for r in results.values() if r.state == C.DONE]
+    done = [r for r in results.values() if r.state == DONE]
     by_task: dict[str, set] = {}
     for res in done:
         s = res.status
@@ -145,7 +145,7 @@ def budget_lines(runs_dir: Path, results: dict) -> list[str]:
                 f"(not the study's `{study.PRETRAINED_SOURCES.get(encoder)}`)"
             )
     lines += policy_setting_lines(done)
-    runs = C.read_manifest(runs_dir).get("runs", [])
+    runs = read_manifest(runs_dir).get("runs", [])
     if runs:
         last = runs[-1]
         device = last.get("device") or "LeRobot's default device"

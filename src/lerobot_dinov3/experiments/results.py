@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_dinov3.eval_results import EvalResult, read_eval_info
-from lerobot_dinov3.experiments import cells as C
 from lerobot_dinov3.experiments import study
+from lerobot_dinov3.experiments.cells import NOT_RUN, Cell, cells_under, read_manifest
 from lerobot_dinov3.stats import wilson_interval
 
 SELECTIONS = ("last", "best")
@@ -20,13 +20,13 @@ SELECTIONS = ("last", "best")
 
 @dataclass
 class CellResults:
-    cell: C.Cell
+    cell: Cell
     status: dict
     evals: dict[tuple[str, int], EvalResult] = field(default_factory=dict)
 
     @property
     def state(self) -> str:
-        return self.status.get("status", C.NOT_RUN)
+        return self.status.get("status", NOT_RUN)
 
     def curve(self, split: str) -> list[tuple[int, EvalResult]]:
         return sorted((step, r) for (s, step), r in self.evals.items() if s == split)
@@ -46,13 +46,13 @@ class CellResults:
 def collect(runs_dir: Path) -> dict[tuple[str, str, str], CellResults]:
     """(task, encoder, regime) -> results, for every cell asked for (grid.json) or found on disk."""
     runs_dir = Path(runs_dir)
-    keys = {tuple(k) for k in C.read_manifest(runs_dir).get("cells", [])}
-    keys |= {(c.task, c.encoder, c.regime) for c in C.cells_under(runs_dir)}
+    keys = {tuple(k) for k in read_manifest(runs_dir).get("cells", [])}
+    keys |= {(c.task, c.encoder, c.regime) for c in cells_under(runs_dir)}
     out = {}
     for task, encoder, regime in keys:
         if task not in study.TASKS or encoder not in study.ENCODERS or regime not in study.REGIMES:
             continue  # a stray directory, not a cell of the study's grid
-        cell = C.Cell(runs_dir, task, encoder, regime)
+        cell = Cell(runs_dir, task, encoder, regime)
         evals = {key: read_eval_info(path / "eval_info.json", cell.dir) for key, path in cell.evals().items()}
         out[(task, encoder, regime)] = CellResults(cell, cell.status(), evals)
     return out
