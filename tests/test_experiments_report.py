@@ -123,6 +123,22 @@ def test_report_plots_are_pngs(runs):
     assert "![all cells](plots/overview.png)" in md and "(plots/lift_resnet18_scratch.png)" in md
 
 
+def test_cells_with_no_or_every_success_plot(tmp_path):
+    """0/50 and 50/50 have Wilson bounds of exactly 0 and 1 (computed, 0/50's lower bound was 7e-18, a
+    negative error bar, and the report died drawing a Push-T cell that never succeeded)."""
+    assert wilson_interval(0, 50)[0] == 0.0 and wilson_interval(50, 50)[1] == 1.0
+    runs = tmp_path / "runs"
+    never = Cell(runs, "pusht", "resnet18", "scratch")
+    eval_info(never.eval_dir("test", 1000), 0, 50, 0.13)
+    never.mark_done(steps=1000, episodes={"test": 50})
+    always = Cell(runs, "lift", "resnet18", "scratch")
+    eval_info(always.eval_dir("test", 1200), 50, 50, 1.0)
+    always.mark_done(steps=1200, episodes={"test": 50})
+    assert main(["report", str(runs)]) == 0
+    assert (runs / "report" / "plots" / "pusht_resnet18_scratch.png").is_file()
+    assert "0.00 [0.00, 0.07] (0/50)" in (runs / "report" / "report.md").read_text()
+
+
 def test_select_best_checkpoint(tmp_path):
     runs = tmp_path / "runs"
     cell = Cell(runs, "can", "resnet18", "scratch")

@@ -37,8 +37,8 @@ def _draw(ax, res: CellResults, splits: tuple[str, ...] = ("test", "train"), leg
         if curve:
             steps = [s for s, _ in curve]
             rates = [r.success_rate for _, r in curve]
-            lows = [rate - ci(r)[0] for (_, r), rate in zip(curve, rates, strict=True)]
-            highs = [ci(r)[1] - rate for (_, r), rate in zip(curve, rates, strict=True)]
+            lows = [max(0.0, rate - ci(r)[0]) for (_, r), rate in zip(curve, rates, strict=True)]
+            highs = [max(0.0, ci(r)[1] - rate) for (_, r), rate in zip(curve, rates, strict=True)]
             ax.errorbar(
                 steps, rates, yerr=[lows, highs], color=color, marker="o", capsize=3, label=f"{split} success (95% CI)"
             )
