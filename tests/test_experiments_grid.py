@@ -27,7 +27,7 @@ from lerobot_dinov3.cli import main
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import grid_cli, grid_plan, grid_runner
-from lerobot_dinov3.experiments.cells import DONE, PENDING, WEIGHTS_UNAVAILABLE, Cell
+from lerobot_dinov3.experiments.cells import DONE, FAILED, PENDING, WEIGHTS_UNAVAILABLE, Cell
 
 TOKEN = "hf_gridsecret_0123456789abcdef"
 
@@ -453,9 +453,9 @@ def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path)
     "damaged", ["pretrained_model/model.safetensors", "training_state/optimizer_state.safetensors"]
 )
 def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
-    """A checkpoint whose files do not all load (a kill mid-save, a damaged copy) is deleted and the run
-    resumes from the one before; with none left it starts over."""
-    from lerobot_dinov3.experiments.grid_runner import resume_point
+    """A checkpoint whose files do not all load (a kill mid-save, a damaged copy) is moved aside, never
+    deleted, and the run resumes from the one before; with none left the cell fails instead of starting over."""
+    from lerobot_dinov3.experiments.grid_runner import resume_point, train_cell
 
     _, finished, _ = grid_runs
     cell = Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
@@ -466,7 +466,16 @@ def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
     assert resume_point(cell, said.append) == cell.train_dir / "checkpoints" / f"{SAVE_EVERY:06d}"
     assert sorted(cell.checkpoints()) == [SAVE_EVERY]  # `last` now names the previous checkpoint
     assert not torn.parent.parent.exists() and len(said) == 1 and damaged.split("/")[-1] in said[0]
+    aside = cell.train_dir / "damaged_checkpoints" / f"{STEPS:06d}"
+    assert (aside / damaged).is_file() and str(aside) in said[0]  # kept, for a look or a rescue
 
     first = cell.train_dir / "checkpoints" / f"{SAVE_EVERY:06d}" / damaged
     first.write_bytes(b"")
     assert resume_point(cell, said.append) is None and cell.checkpoints() == {}
+    assert (cell.train_dir / "damaged_checkpoints" / f"{SAVE_EVERY:06d}" / damaged).is_file()
+    # and training does not start over from scratch on its own: the cell fails, saying where they are
+    from types import SimpleNamespace
+
+    status, message = train_cell(SimpleNamespace(steps={"lift": STEPS}), cell, grid_runner.Progress(1, False), {})
+    assert status == FAILED and "damaged_checkpoints" in message and "delete" in message
+    assert (cell.train_dir / "damaged_checkpoints").is_dir()

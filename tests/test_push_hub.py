@@ -157,6 +157,19 @@ def _break_normalizer_state(model: Path) -> str:
     return state.name
 
 
+@pytest.mark.parametrize("regime", ["frozen", "finetune"])
+def test_a_dinov3_policy_passes_the_checkpoint_check(tiny_dinov3_dir, tmp_path, regime):
+    """Frozen parameters are one tensor shared by the model and its EMA copy and saved once; the check
+    counts them once, so push (and the grid's resume) accept every DINOv3 policy."""
+    from lerobot_dinov3.envs.configs import RobomimicEnvConfig
+    from lerobot_dinov3.experiments.checkpoint_check import verify_pretrained_model
+    from tiny_policy import save_tiny_policy
+
+    path = save_tiny_policy(tmp_path / regime, RobomimicEnvConfig(action_space="abs"), vision_encoder="dinov3_vits16",
+                            encoder_regime=regime, pretrained_encoder=str(tiny_dinov3_dir), use_ema=True)  # fmt: skip
+    verify_pretrained_model(path)
+
+
 @pytest.mark.parametrize("damage", [_truncate_weights, _nan_weight, _drop_tensor, _break_config, _drop_postprocessor,
                                     _break_normalizer_state])  # fmt: skip
 def test_push_refuses_a_corrupt_checkpoint_before_uploading_anything(hub, trained_run, tmp_path, damage, capsys):

@@ -51,3 +51,12 @@ def test_the_policy_loads_and_acts_on_the_datasets_frames(monkeypatch):
     with torch.no_grad():
         action = post(policy.select_action(pre(obs)))
     assert action.shape == (1, 10) and torch.isfinite(action).all()
+
+
+def test_the_policy_passes_the_checkpoint_check():
+    """Its EMA copy shares the frozen mask tokens with the model, so the file holds them once: the check that
+    guards pushes and resumes must count a shared tensor once (it once called every DINOv3 checkpoint
+    damaged, and the grid deleted them)."""
+    from lerobot_dinov3.experiments.checkpoint_check import verify_pretrained_model
+
+    verify_pretrained_model(POLICY)

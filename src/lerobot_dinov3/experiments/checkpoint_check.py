@@ -3,7 +3,7 @@ killed mid-save, a truncated copy) is refused with one message naming the file, 
 
 A `pretrained_model` directory is whole when: `config.json` parses as a policy config; `model.safetensors`
 has a readable header and every tensor in it loads, finite, and they are exactly the tensors the config's
-policy expects, with the expected shapes; and both processor pipelines (`policy_preprocessor.json`,
+policy expects, with the expected shapes (a tensor shared under several names counts once); and both processor pipelines (`policy_preprocessor.json`,
 `policy_postprocessor.json`) parse, with every state file they name present and loadable.
 """
 
@@ -61,8 +61,15 @@ def _check_against_policy(config, tensors: dict[str, tuple], weights: Path) -> N
     # A freshly built policy of the same config: the encoder weights come from the checkpoint, never the Hub.
     kwargs = {"load_encoder_weights": False} if config.type == "diffusion_dinov3" else {}
     policy = get_policy_class(config.type)(config, **kwargs)
-    expected = {k: tuple(v.shape) for k, v in policy.state_dict().items()}
-    missing = sorted(expected.keys() - tensors.keys())
+    state = policy.state_dict(keep_vars=True)
+    expected = {k: tuple(v.shape) for k, v in state.items()}
+    # A tensor the model holds under several names (the EMA copy shares its frozen parameters with the
+    # model) is saved once, under one of them (safetensors' save_model drops the aliases) and restored to
+    # all of them on load: a name is only missing when none of its aliases is in the file.
+    aliases: dict[int, set[str]] = {}
+    for name, tensor in state.items():
+        aliases.setdefault(id(tensor), set()).add(name)
+    missing = sorted(k for k in expected.keys() - tensors.keys() if not aliases[id(state[k])] & tensors.keys())
     if missing:
         raise UserError(
             f"{weights}: missing tensor {missing[0]!r} ({len(missing)} missing) that config.json's policy expects"

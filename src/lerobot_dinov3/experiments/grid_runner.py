@@ -74,8 +74,9 @@ def _first_error_line(log: Path, markers: tuple[str, ...] = ("Error", "error:"))
 
 def resume_point(cell: Cell, say) -> Path | None:
     """The newest complete checkpoint whose files all load. A newer one that does not (torn by a kill
-    mid-save, or damaged since) is deleted and `checkpoints/last` pointed at the one before, which the
-    resumed run then continues from."""
+    mid-save, or damaged since) is moved aside, into `train/damaged_checkpoints/`, never deleted (the
+    check could be wrong, and hours of training are not thrown away on its word), and `checkpoints/last`
+    is pointed at the one before, which the resumed run then continues from."""
     from lerobot_dinov3.experiments.checkpoint_check import checkpoint_problem
 
     checkpoints = cell.checkpoints()
@@ -84,13 +85,25 @@ def resume_point(cell: Cell, say) -> Path | None:
         problem = checkpoint_problem(checkpoints[step])
         if problem is None:
             return checkpoints[step]
-        say(f"{cell.name}: checkpoint {step} is damaged ({problem}); resuming from the one before")
-        shutil.rmtree(checkpoints.pop(step))
+        aside = _move_aside(checkpoints.pop(step), cell.train_dir / DAMAGED_CHECKPOINTS)
+        say(f"{cell.name}: checkpoint {step} is damaged ({problem}); moved to {aside}; resuming from the one before")
         last = cell.train_dir / "checkpoints" / "last"
         last.unlink()
         if checkpoints:
             last.symlink_to(checkpoints[max(checkpoints)].name)
     return None
+
+
+DAMAGED_CHECKPOINTS = "damaged_checkpoints"
+
+
+def _move_aside(checkpoint: Path, folder: Path) -> Path:
+    folder.mkdir(exist_ok=True)
+    target, n = folder / checkpoint.name, 1
+    while target.exists():
+        target, n = folder / f"{checkpoint.name}.{n}", n + 1
+    checkpoint.rename(target)
+    return target
 
 
 def train_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[str, str]:
@@ -104,6 +117,12 @@ def train_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[s
         return "", ""
     log = cell.logs_dir / "train.log"
     resume_from = resume_point(cell, progress.write)
+    damaged = cell.train_dir / DAMAGED_CHECKPOINTS
+    if resume_from is None and damaged.is_dir() and any(damaged.iterdir()):
+        return FAILED, (
+            f"no checkpoint of {cell.train_dir} loads (each is in {damaged}, with the reason in the grid's "
+            f"output); the cell does not start over on its own: delete {cell.train_dir} to train it from scratch"
+        )
     if resume_from is None and cell.train_dir.exists():
         shutil.rmtree(cell.train_dir)  # killed before its first checkpoint: lerobot-train wants a fresh dir
     for partial in cell.partial_checkpoints():
