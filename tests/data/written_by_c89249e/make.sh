@@ -2,11 +2,12 @@
 # How the files beside this script were written: with the code of commit c89249e (main before the issue-16
 # layout moves), checked out by `git worktree add /tmp/oldmain c89249e`, and the project's venv. The policy
 # and the dataset directories here are this script's $O/train/checkpoints/000002/pretrained_model and
-# $O/lift_1demo (less its empty images/ folder); the tiny encoder directory was deleted afterwards, as a user's
+# $O/lift_1demo (less its empty images/ folder and meta/model_files/, the MJCF copies, which name this machine's
+# robosuite install); the tiny encoder directory was deleted afterwards, as a user's
 # pretrained weights may be.
 set -euo pipefail
 export PYTHONPATH=/tmp/oldmain/src MUJOCO_GL=egl PYOPENGL_PLATFORM=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
-B=/work/main/.venv/bin
+B=${VENV:-.venv}/bin   # the project's venv, run from the repository root
 O=/tmp/compat/out
 rm -rf $O; mkdir -p $O
 $B/python -c "import lerobot_dinov3, sys; print(lerobot_dinov3.__file__)"
