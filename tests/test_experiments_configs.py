@@ -67,3 +67,20 @@ def test_steps_for_epochs_counts_diffusion_policy_windows():
     # Square ph: 200 demos, 30,154 frames -> 30,154 - 7 * 200 windows; 100 epochs at batch 32
     assert study.steps_for_epochs(100, 200, 30_154) == -(-100 * (30_154 - 1_400) // 32)
     assert study.steps_for_epochs(1, 2, 10) == 1  # never zero
+
+
+def test_the_study_policy_settings_are_the_appendix():
+    """The configs read these from the policy's defaults; pinned here, value by value, against the paper's
+    appendix, so a changed default cannot silently change every study config."""
+    appendix = {
+        "type": "diffusion_dinov3", "n_obs_steps": 2, "horizon": 16, "n_action_steps": 8,
+        "down_dims": [128, 256, 512], "diffusion_step_embed_dim": 64, "kernel_size": 5, "n_groups": 8,
+        "use_film_scale_modulation": True, "noise_scheduler_type": "DDPM", "num_train_timesteps": 100,
+        "num_inference_steps": 100, "beta_schedule": "squaredcos_cap_v2", "beta_start": 0.0001, "beta_end": 0.02,
+        "prediction_type": "epsilon", "clip_sample": True, "crop_is_random": True,
+        "use_separate_rgb_encoder_per_camera": True, "use_ema": True, "ema_power": 0.75, "ema_inv_gamma": 1.0,
+        "ema_min_decay": 0.0, "ema_max_decay": 0.9999, "ema_update_after_step": 0, "optimizer_lr": 1.0e-4,
+        "optimizer_betas": [0.95, 0.999], "optimizer_eps": 1.0e-8, "optimizer_weight_decay": 1.0e-6,
+        "scheduler_name": "cosine", "scheduler_warmup_steps": 500, "encoder_lr_scale": 1.0, "push_to_hub": False,
+    }  # fmt: skip
+    assert study.policy_settings() == appendix

@@ -434,6 +434,18 @@ def test_a_finished_cell_asked_for_more_steps_trains_on(tmp_path, lift_dataset, 
     fewer = plan_of(4)
     assert grid_runner.run_cell(fewer, fewer.cells[0], progress, {}) == "skipped" and len(ran) == 2
     assert "finished earlier with 8 steps (asked: 4)" in said[-1] and "delete" in said[-1]
+    assert grid_runner.wants_more_steps(plan_of(12), cell) and not grid_runner.wants_more_steps(plan, cell)
+
+    # Refused before any training: evaluations planned at steps it has no checkpoint of, or no final checkpoint.
+    odd = plan_for(tmp_path, lift_dataset, "--encoders", "resnet18", "--regimes", "scratch", "--steps", "12",
+                   "--save-every", "3", "--eval-every", "3")  # fmt: skip
+    assert grid_runner.run_cell(odd, cell, progress, {}) == "skipped" and len(ran) == 2 and cell.is_done()
+    assert "evaluations are planned at steps [3, 6]" in said[-1] and "[4, 8]" in said[-1]
+    shutil.rmtree(cell.train_dir / "checkpoints" / "000008")
+    (cell.train_dir / "checkpoints" / "last").unlink()
+    (cell.train_dir / "checkpoints" / "last").symlink_to("000004")
+    assert grid_runner.run_cell(plan_of(12), cell, progress, {}) == "skipped" and len(ran) == 2
+    assert "step-8 checkpoint is gone" in said[-1]
 
 
 def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path):
@@ -460,6 +472,7 @@ def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
     _, finished, _ = grid_runs
     cell = Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
     shutil.copytree(finished.train_dir, cell.train_dir, symlinks=True)
+    shutil.copytree(finished.eval_dir("test", STEPS), cell.eval_dir("test", STEPS))
     torn = cell.train_dir / "checkpoints" / f"{STEPS:06d}" / damaged
     torn.write_bytes(torn.read_bytes()[: torn.stat().st_size // 3])
     said = []
@@ -468,6 +481,9 @@ def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
     assert not torn.parent.parent.exists() and len(said) == 1 and damaged.split("/")[-1] in said[0]
     aside = cell.train_dir / "damaged_checkpoints" / f"{STEPS:06d}"
     assert (aside / damaged).is_file() and str(aside) in said[0]  # kept, for a look or a rescue
+    # its evaluation went with it: the weights it measured are no longer the cell's
+    assert not cell.eval_dir("test", STEPS).exists()
+    assert (cell.train_dir / "damaged_checkpoints" / f"test_step_{STEPS:06d}" / "eval_info.json").is_file()
 
     first = cell.train_dir / "checkpoints" / f"{SAVE_EVERY:06d}" / damaged
     first.write_bytes(b"")

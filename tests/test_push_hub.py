@@ -167,6 +167,14 @@ def test_a_dinov3_policy_passes_the_checkpoint_check(tiny_dinov3_dir, tmp_path, 
 
     path = save_tiny_policy(tmp_path / regime, RobomimicEnvConfig(action_space="abs"), vision_encoder="dinov3_vits16",
                             encoder_regime=regime, pretrained_encoder=str(tiny_dinov3_dir), use_ema=True)  # fmt: skip
+    from safetensors import safe_open
+
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
+
+    with safe_open(str(path / "model.safetensors"), framework="pt") as f:
+        saved = set(f.keys())
+    names = set(DiffusionDinov3Policy.from_pretrained(path).state_dict())
+    assert saved < names  # the shared tensors are in the file once: the case the check must accept
     verify_pretrained_model(path)
 
 

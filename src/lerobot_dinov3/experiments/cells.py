@@ -86,10 +86,11 @@ class Cell:
         write_json_atomic(self.status_file, {"status": status, "message": message, "time": time.time(), **extra})
 
     def reopen(self, message: str) -> None:
-        """A finished cell asked to train further: pending again (done.json goes first, so a kill from here
-        on leaves a cell that resumes rather than one that claims to be complete)."""
-        self.done_file.unlink()
+        """A finished cell asked to train further: pending again. The status is written before done.json
+        goes (done.json wins while it exists), so a kill in between leaves either the finished cell or the
+        pending one, never a "done" without its summary."""
         self.set_status(PENDING, message)
+        self.done_file.unlink()
 
     def mark_done(self, **summary) -> None:
         write_json_atomic(self.status_file, {"status": DONE, "message": "", "time": time.time()})

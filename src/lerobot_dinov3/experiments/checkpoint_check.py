@@ -66,10 +66,10 @@ def _check_against_policy(config, tensors: dict[str, tuple], weights: Path) -> N
     # A tensor the model holds under several names (the EMA copy shares its frozen parameters with the
     # model) is saved once, under one of them (safetensors' save_model drops the aliases) and restored to
     # all of them on load: a name is only missing when none of its aliases is in the file.
-    aliases: dict[int, set[str]] = {}
+    aliases: dict[object, set[str]] = {}
     for name, tensor in state.items():
-        aliases.setdefault(id(tensor), set()).add(name)
-    missing = sorted(k for k in expected.keys() - tensors.keys() if not aliases[id(state[k])] & tensors.keys())
+        aliases.setdefault(_storage(tensor, name), set()).add(name)
+    missing = sorted(k for k in expected.keys() - tensors.keys() if not aliases[_storage(state[k], k)] & tensors.keys())
     if missing:
         raise UserError(
             f"{weights}: missing tensor {missing[0]!r} ({len(missing)} missing) that config.json's policy expects"
@@ -82,6 +82,12 @@ def _check_against_policy(config, tensors: dict[str, tuple], weights: Path) -> N
             raise UserError(
                 f"{weights}: tensor {key!r} has shape {list(shape)}; config.json's policy expects {list(expected[key])}"
             )
+
+
+def _storage(tensor, name: str) -> object:
+    """What safetensors deduplicates by: the memory a tensor lives in (an empty tensor shares nothing)."""
+    storage = tensor.untyped_storage()
+    return (storage.data_ptr(), storage.nbytes()) if storage.nbytes() else name
 
 
 def _check_processor(path: Path) -> None:

@@ -28,6 +28,7 @@ from lerobot_dinov3.cli_args import add_repeatable
 from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments.cell_lock import describe_holder, holder
 from lerobot_dinov3.experiments.cells import FAILED, PENDING, Cell, write_json_atomic
+from lerobot_dinov3.experiments.grid_runner import wants_more_steps
 
 LAUNCHERS = ("local", "slurm", "submitit-local")
 JOBS_FILE = "jobs.json"
@@ -194,7 +195,7 @@ def submit(plan, args, say) -> dict[str, object]:
     jobs_record = read_jobs(plan.runs_dir)
     jobs = {}
     for cell in plan.cells:
-        if cell.is_done():
+        if cell.is_done() and not wants_more_steps(plan, cell):
             say(f"{cell.name}: done, skipped")
             continue
         running = holder(cell.dir)

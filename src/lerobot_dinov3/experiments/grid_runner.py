@@ -73,10 +73,11 @@ def _first_error_line(log: Path, markers: tuple[str, ...] = ("Error", "error:"))
 
 
 def resume_point(cell: Cell, say) -> Path | None:
-    """The newest complete checkpoint whose files all load. A newer one that does not (torn by a kill
-    mid-save, or damaged since) is moved aside, into `train/damaged_checkpoints/`, never deleted (the
-    check could be wrong, and hours of training are not thrown away on its word), and `checkpoints/last`
-    is pointed at the one before, which the resumed run then continues from."""
+    """The newest complete checkpoint whose files all load. A complete one that does not (damaged since it
+    was written, or a check that is wrong) is moved aside with its evaluations, into
+    `train/damaged_checkpoints/`, never deleted (hours of training are not thrown away on a check's word),
+    and `checkpoints/last` is pointed at the one before, which the resumed run then continues from. (A
+    checkpoint newer than `last` was still being written when the run was killed: `train_cell` deletes it.)"""
     from lerobot_dinov3.experiments.checkpoint_check import checkpoint_problem
 
     checkpoints = cell.checkpoints()
@@ -85,7 +86,10 @@ def resume_point(cell: Cell, say) -> Path | None:
         problem = checkpoint_problem(checkpoints[step])
         if problem is None:
             return checkpoints[step]
-        aside = _move_aside(checkpoints.pop(step), cell.train_dir / DAMAGED_CHECKPOINTS)
+        damaged = cell.train_dir / DAMAGED_CHECKPOINTS
+        aside = _move_aside(checkpoints.pop(step), damaged)
+        for evaluation in sorted((cell.dir / "eval").glob(f"*_step_{step:06d}")):
+            _move_aside(evaluation, damaged)  # its weights are no longer the cell's: evaluated again if asked
         say(f"{cell.name}: checkpoint {step} is damaged ({problem}); moved to {aside}; resuming from the one before")
         last = cell.train_dir / "checkpoints" / "last"
         last.unlink()
@@ -192,16 +196,38 @@ def prune_training_state(cell: Cell) -> None:
 _STEP_FREE_SCHEDULES = ("constant", "constant_with_warmup")
 
 
+def wants_more_steps(plan: Plan, cell: Cell) -> bool:
+    """A finished cell asked for more steps than it has (it then trains on: `_extend_finished_cell`)."""
+    done_steps = cell.status().get("steps") if cell.is_done() else None
+    return done_steps is not None and done_steps < plan.steps[cell.task]
+
+
 def _extend_finished_cell(plan: Plan, cell: Cell, progress: Progress) -> bool:
     """A finished cell asked for more steps than it has trains on from its last checkpoint (which keeps
     its optimizer state: pruning spares the last one), so a run can grow across sessions; its finished
-    evaluations are kept. Asked for the same or fewer steps, it stays finished. Returns whether it reopened."""
+    evaluations are kept. Asked for the same or fewer steps, it stays finished; it also stays finished, saying
+    why, if its final checkpoint is gone or an evaluation planned up to that step has no checkpoint (checked
+    before training, not after). Returns whether it reopened."""
     done_steps, asked = cell.status().get("steps"), plan.steps[cell.task]
-    if done_steps is None or done_steps == asked:
+    if not wants_more_steps(plan, cell):
+        if done_steps is not None and done_steps > asked:
+            progress.write(
+                f"{cell.name}: finished earlier with {done_steps} steps (asked: {asked}); "
+                f"delete {cell.dir} to run it again"
+            )
         return False
-    if done_steps > asked:
+    checkpoints = cell.checkpoints()
+    if done_steps not in checkpoints:
         progress.write(
-            f"{cell.name}: finished earlier with {done_steps} steps (asked: {asked}); delete {cell.dir} to run it again"
+            f"{cell.name}: finished earlier with {done_steps} steps, but its step-{done_steps} checkpoint is gone, "
+            f"so it cannot train on; delete {cell.dir} to run it again"
+        )
+        return False
+    unsaved = [step for step in plan.eval_steps[cell.task] if step <= done_steps and step not in checkpoints]
+    if unsaved:
+        progress.write(
+            f"{cell.name}: cannot train on to {asked}: evaluations are planned at steps {unsaved}, which it has no "
+            f"checkpoints of (it has {sorted(checkpoints)}); choose --eval-every so they fall on those"
         )
         return False
     message = f"finished earlier with {done_steps} steps; training on to {asked} from its last checkpoint"

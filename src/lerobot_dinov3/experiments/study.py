@@ -66,7 +66,7 @@ NUM_WORKERS = 4
 DROPPED_FRAMES_PER_EPISODE = 7
 
 # The policy fields every study config pins, at the values of the appendix. The policy's defaults are those
-# values (tests/test_policy_plugin.py checks them against the appendix), so they are read from it rather than
+# values (tests/test_experiments_configs.py pins each against the appendix), so they are read from it rather than
 # restated; the configs write them out so that a config file says the whole recipe. Notes: `use_separate_
 # rgb_encoder_per_camera` is the appendix's share_rgb_model: False; `encoder_lr_scale` 1.0 because it
 # finetunes with the policy's learning rate (one optimizer group).

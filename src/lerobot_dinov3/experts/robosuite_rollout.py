@@ -78,12 +78,12 @@ def run_expert(
         actions.append(action)
         success = bool(env._check_success())
         rewards.append(float(success))
+        problem = health.check(env.sim)  # before success: an unstable last step does not make a demo
+        if problem is not None:
+            return Rollout(False, np.array(states), np.array(actions), np.array(rewards), problem)
         streak = streak + 1 if success else 0
         if streak >= SUCCESS_HOLD:
             return Rollout(True, np.array(states), np.array(actions), np.array(rewards))
-        problem = health.check(env.sim)
-        if problem is not None:
-            return Rollout(False, np.array(states), np.array(actions), np.array(rewards), problem)
     return Rollout(False, np.array(states), np.array(actions), np.array(rewards), "timeout")
 
 
