@@ -59,6 +59,40 @@ def test_diffusion_policy_normalization_leaves_rotations_and_gripper_command_uns
     torch.testing.assert_close(loaded(dict(raw))["observation.state"], seen["observation.state"])
 
 
+@pytest.mark.slow
+def test_training_on_from_a_saved_policy_keeps_its_normalization(tiny_dataset, tmp_path):
+    """`lerobot-train --policy.path=SAVED` (warm start, not resume) rebuilds the normalizer from the dataset's
+    raw stats; rotations and the gripper command must still reach the policy unscaled."""
+    import subprocess
+
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from conftest import lerobot_script, subprocess_env
+
+    dataset, policy, preprocessor, postprocessor = _lerobot_train_processors(tiny_dataset)
+    for saved in (preprocessor, postprocessor, policy.config):
+        saved.save_pretrained(tmp_path / "saved")
+    policy.save_pretrained(tmp_path / "saved")
+    output = tmp_path / "trained_on"
+    result = subprocess.run(
+        [lerobot_script("lerobot-train"), f"--policy.path={tmp_path / 'saved'}", "--policy.push_to_hub=false",
+         "--dataset.repo_id=test/tiny_robomimic", f"--dataset.root={tiny_dataset}", "--steps=1",
+         "--batch_size=2", "--num_workers=0", "--save_freq=1", "--wandb.enable=false", f"--output_dir={output}"],
+        capture_output=True, text=True, env=subprocess_env(), timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr[-4000:]
+    trained = output / "checkpoints" / "000001" / "pretrained_model"
+    loaded_pre, loaded_post = make_pre_post_processors(policy.config, pretrained_path=str(trained))
+    raw = _sample(dataset)
+    seen = loaded_pre(dict(raw))
+    torch.testing.assert_close(seen["observation.state"][..., QUAT], raw["observation.state"][..., QUAT])
+    torch.testing.assert_close(seen["action"][..., ROT6D_GRIPPER], raw["action"][..., ROT6D_GRIPPER])
+    fresh = preprocessor(dict(raw))  # (its cameras have the dataset's stats, lerobot-train's ImageNet's)
+    for key in ("observation.state", "action"):
+        torch.testing.assert_close(seen[key], fresh[key])
+    torch.testing.assert_close(loaded_post(seen["action"]), raw["action"], rtol=1e-5, atol=1e-5)
+
+
 def test_min_max_normalization_stays_available(tiny_dataset):
     dataset, _, preprocessor, _ = _lerobot_train_processors(tiny_dataset, normalization="min_max")
     raw = _sample(dataset)

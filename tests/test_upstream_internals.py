@@ -18,6 +18,7 @@ first; a failure names the internal and the module of ours that relies on it.
 | robosuite `MujocoEnv._check_success()`, `_get_observations(force_update)`, `sim.data._data` | envs/robomimic_env.py, sim/health.py | success, observations after a state reset, MuJoCo's warning counters |
 | robosuite `MjRenderContext.render(width, height, camera_id, segmentation)` replaced per instance; its `gl_ctx`, `scn`, `vopt`, `cam`; an attribute of ours (`_lerobot_dinov3_render_setting`) set on it | sim/render.py | render on the context's own GL context, cull unseen geoms, notice a rebuilt context |
 | robosuite `_check_success()` and `_get_observations(force_update)` from the experts too | experts/robosuite_rollout.py | success and observations of the demo being recorded |
+| LeRobot `processor.factory.make_default_policy_processor_steps` (its fields) and `make_policy_processor_pipelines`; the normalizer passes complementary data through | policy/processor_diffusion_dinov3.py, policy/normalization.py | LeRobot's diffusion pipelines with two steps of ours around the (un)normalizer |
 | LeRobot `DiffusionRgbEncoder.do_crop` (set in `__init__`, read in `forward`) | policy/vision_encoders.py | LeRobot's ResNet encoder built with the crop geometry, its own crop turned off |
 | LeRobot's package resource `lerobot.templates/lerobot_modelcard_template.md` | policy/model_card.py | the model card in LeRobot's layout |
 | transformers `DINOv3ViTAttention.forward` reads `config._attn_implementation` per call | policy/vision_encoders.py | the kernel switch takes effect after loading |
@@ -89,6 +90,22 @@ def test_ema_swap_through_modules():
     holder.diffusion = torch.nn.Linear(1, 1)
     holder._modules["diffusion"] = ema
     assert holder.diffusion is ema and dict(holder.named_children()) == {"diffusion": ema}
+
+
+def test_lerobot_default_processor_steps():
+    import dataclasses
+
+    from lerobot.processor import NormalizerProcessorStep, TransitionKey
+    from lerobot.processor.converters import create_transition
+    from lerobot.processor.factory import DefaultPolicyProcessorSteps, make_policy_processor_pipelines
+
+    fields = [f.name for f in dataclasses.fields(DefaultPolicyProcessorSteps)]
+    assert fields == ["rename_observations", "add_batch_dim", "to_device", "normalize", "unnormalize", "to_cpu"]
+    assert list(inspect.signature(make_policy_processor_pipelines).parameters) == ["input_steps", "output_steps"]
+    transition = create_transition(complementary_data={"kept": 1})
+    assert NormalizerProcessorStep(features={}, norm_map={})(transition)[TransitionKey.COMPLEMENTARY_DATA] == {
+        "kept": 1
+    }
 
 
 def test_lerobot_rgb_encoder_crop_switch_and_card_template():
