@@ -8,8 +8,9 @@ the policy's start-up log line. Cases: ResNet-18 scratch at batch 16 (the `make 
 and DINOv3-S scratch at batch 16.
 
 Where the CPU has native bf16, `ONEDNN_MAX_CPU_ISA=AVX2` caps oneDNN to AVX2 kernels, which is how an AMX
-machine can show what emulated bf16 costs; the header then says so. It is not an AVX2-only CPU: its other
-kernels (ATen's, set with ATEN_CPU_CAPABILITY=avx2) and its caches and clocks still differ.
+machine can show what emulated bf16 costs; the header then says so. It is not an AVX2-only CPU: ATen's
+kernels (ATEN_CPU_CAPABILITY=avx2) and MKL's fp32 matmuls, which the ViT's linear layers use
+(MKL_ENABLE_INSTRUCTIONS=AVX2), have caps of their own, and its caches and clocks still differ.
 
     .venv/bin/python benchmarks/precision_auto.py outputs/demo/datasets/lift [--steps 8 --warmup 3]
 """
@@ -50,7 +51,8 @@ def main() -> None:
     if cap:
         print(
             f"# oneDNN capped at {cap} (ONEDNN_MAX_CPU_ISA), ATEN_CPU_CAPABILITY="
-            f"{os.environ.get('ATEN_CPU_CAPABILITY', 'unset')}: not a real AVX2-only CPU"
+            f"{os.environ.get('ATEN_CPU_CAPABILITY', 'unset')}, MKL_ENABLE_INSTRUCTIONS="
+            f"{os.environ.get('MKL_ENABLE_INSTRUCTIONS', 'unset')}: not a real AVX2-only CPU"
         )
     print(f"# {time.strftime('%Y-%m-%d %H:%M')}  dataset {args.dataset}, batch {args.batch_size}, num_workers 2, "
           f"steps {args.warmup + 1}-{args.steps} timed, {args.rounds} interleaved rounds; "
