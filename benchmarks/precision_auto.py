@@ -45,6 +45,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--encoders", default=",".join(ENCODERS))
     parser.add_argument("--skip-bf16", action="store_true", help="leave out forced bf16 (slow where emulated)")
+    parser.add_argument("--train-arg", action="append", default=[], metavar="FLAG",
+                        help="one more lerobot-train flag for every run (repeatable), e.g. a variant of the recipe")  # fmt: skip
     args = parser.parse_args()
     print("machine:", machine())
     cap = os.environ.get("ONEDNN_MAX_CPU_ISA")
@@ -56,7 +58,7 @@ def main() -> None:
         )
     print(f"# {time.strftime('%Y-%m-%d %H:%M')}  dataset {args.dataset}, batch {args.batch_size}, num_workers 2, "
           f"steps {args.warmup + 1}-{args.steps} timed, {args.rounds} interleaved rounds; "
-          f"load average at start: {os.getloadavg()[0]:.2f}")  # fmt: skip
+          f"extra flags: {' '.join(args.train_arg) or 'none'}; load average at start: {os.getloadavg()[0]:.2f}")  # fmt: skip
     precisions = {k: v for k, v in PRECISIONS.items() if not (args.skip_bf16 and k == "bf16")}
     with tempfile.TemporaryDirectory() as tmp:
         pretrained = save_random_pretrained(Path(tmp))["dinov3_vits16"]
@@ -66,8 +68,8 @@ def main() -> None:
             for round_ in range(args.rounds):
                 for name, flags in precisions.items():
                     out = Path(tmp) / f"{re.sub(r'\W+', '_', encoder + name)}_{round_}"
-                    rows, _, log = train(args.dataset, pretrained, out, ENCODERS[encoder] + flags, 2, args.steps,
-                                         args.batch_size)  # fmt: skip
+                    options = ENCODERS[encoder] + flags + args.train_arg
+                    rows, _, log = train(args.dataset, pretrained, out, options, 2, args.steps, args.batch_size)
                     steps[name] += [u + d for s, u, d in rows if s > args.warmup]
                     chosen[name] = CHOICE.search(log).group(1) if CHOICE.search(log) else "(not logged)"
             print(f"\n{encoder}:")

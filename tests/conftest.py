@@ -49,6 +49,18 @@ def subprocess_env(**extra: str) -> dict[str, str]:
     return env
 
 
+def hold_at_first_checkpoint_env(marker: Path, under: Path | None = None) -> dict[str, str]:
+    """`subprocess_env` extras under which lerobot-train stops after its first checkpoint (under `under`)
+    until it is killed, and writes that checkpoint's path to `marker` (tests/hold_at_first_checkpoint/)."""
+    path = os.pathsep.join(
+        p for p in (str(REPO / "tests" / "hold_at_first_checkpoint"), os.environ.get("PYTHONPATH")) if p
+    )
+    env = {"PYTHONPATH": path, "LEROBOT_DINOV3_TEST_HOLD": str(marker)}
+    if under is not None:
+        env["LEROBOT_DINOV3_TEST_HOLD_UNDER"] = str(under)
+    return env
+
+
 def run_concurrently(commands: dict[str, list[str]], logs: Path, timeout: float, **popen) -> dict[str, tuple[int, str]]:
     """Start every command at once, each writing stdout and stderr to `logs/<name>.log`, and wait for all
     within one shared deadline (a command still running then is killed). Returns name -> (returncode, log).

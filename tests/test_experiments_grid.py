@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import make_robomimic_like_dataset, subprocess_env
+from conftest import hold_at_first_checkpoint_env, make_robomimic_like_dataset, subprocess_env
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.errors import UserError
@@ -208,12 +208,13 @@ def main_captured(argv: list[str]) -> tuple[int, str]:
     return code, buf.getvalue()
 
 
-def _kill_when(argv: list[str], log_path: Path, ready, delay_s: float) -> bool:
+def _kill_when(argv: list[str], log_path: Path, ready, delay_s: float, **env: str) -> bool:
     """Run the grid as a user would, in its own process group, and SIGKILL the whole group (grid, lerobot-train
     or lerobot-eval) `delay_s` after `ready()` first holds. Returns whether it was still running then."""
     with log_path.open("w") as log:
-        proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv], env=subprocess_env(HF_TOKEN=TOKEN),
-                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
+        proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv],
+                                env=subprocess_env(HF_TOKEN=TOKEN, **env), stdout=log, stderr=subprocess.STDOUT,
+                                start_new_session=True)  # fmt: skip
         try:
             deadline = time.monotonic() + 240
             while not ready() and proc.poll() is None and time.monotonic() < deadline:
@@ -241,9 +242,12 @@ def grid_runs(tmp_path_factory, real_lift_dataset):
     train_log = cell.logs_dir / "train.log"
     logs = {"kills": []}
 
-    # 1: as soon as the first checkpoint is complete (mid-training)
-    logs["kills"].append(_kill_when(argv, runs.parent / "run1.log", lambda: bool(cell.checkpoints()), 0.0))
+    # 1: as soon as the first checkpoint is complete (mid-training; lerobot-train is held there until killed)
+    held = runs.parent / "held_at"
+    ready = lambda: bool(cell.checkpoints())  # noqa: E731
+    logs["kills"].append(_kill_when(argv, runs.parent / "run1.log", ready, 0.0, **hold_at_first_checkpoint_env(held)))
     logs["killed_at"] = sorted(cell.checkpoints())
+    logs["held_at"] = held.read_text() if held.is_file() else None
     logs["run1"] = (runs.parent / "run1.log").read_text()
     # 2: at a random moment once the resumed lerobot-train has started; 3: at a random moment in evaluation
     resumed = lambda: train_log.is_file() and train_log.read_text().count("===== 20") >= 2  # noqa: E731
@@ -269,6 +273,7 @@ def grid_runs(tmp_path_factory, real_lift_dataset):
 @pytest.mark.slow
 def test_killed_training_resumes_from_its_checkpoint(grid_runs):
     runs, cell, logs = grid_runs
+    assert logs["held_at"] and logs["held_at"].endswith(f"checkpoints/{SAVE_EVERY:06d}"), logs["held_at"]
     assert logs["killed_at"] == [SAVE_EVERY], f"expected to kill after the first checkpoint: {logs['killed_at']}"
     assert logs["kills"] == [True, True, True], f"every kill must land on a running grid: {logs['kills']}"
     assert "lift/resnet18/scratch train" in logs["run1"] and "cell" in logs["run1"]  # tqdm over cells

@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from conftest import subprocess_env
+from conftest import hold_at_first_checkpoint_env, subprocess_env
 from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock, holder
 from lerobot_dinov3.experiments.cells import FAILED, GRID_MANIFEST, PENDING, RUNNING, Cell, write_json_atomic
 from test_experiments_grid import SAVE_EVERY, STEPS, grid_argv, main_captured
@@ -170,8 +170,8 @@ def _report_rows(runs: Path) -> list[dict]:
 
 def _preempt(job_pid: int, cell: Cell) -> None:
     """Preempt a running cell's job as SLURM does: SIGUSR2 to the job, and its processes killed once it has
-    requeued itself. The training processes are held (SIGSTOP) from the moment the first checkpoint is seen,
-    so that the tiny training cannot finish its last steps while the signal is being handled."""
+    requeued itself. The training processes, held after their first checkpoint, are also stopped (SIGSTOP) so
+    that nothing of theirs runs while the signal is being handled."""
     import psutil
 
     training = [p for child in psutil.Process(job_pid).children() for p in child.children(recursive=True)]
@@ -196,13 +196,15 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
     scratch, frozen = (Cell(jobs_runs, "lift", encoder, regime) for encoder, regime in CELLS)
     argv = _two_cells(real_lift_dataset, jobs_runs, pretrained_dirs["resnet18"])
     seen = {"both_running": False, "preempted_at": None}
+    held = root / "held_at"  # the scratch cell's training stops at its first checkpoint until preempted
+    hold = hold_at_first_checkpoint_env(held, under=scratch.dir)
     local_argv = _two_cells(real_lift_dataset, local_runs, pretrained_dirs["resnet18"])
     with (root / "local.log").open("w") as local_log:
         local = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *local_argv], env=subprocess_env(),
                                  stdout=local_log, stderr=subprocess.STDOUT)  # fmt: skip
     with (root / "jobs.log").open("w") as log:
         proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv, "--launcher", "submitit-local",
-                                 "--processes", "2"], env=subprocess_env(), stdout=log, stderr=subprocess.STDOUT,
+                                 "--processes", "2"], env=subprocess_env(**hold), stdout=log, stderr=subprocess.STDOUT,
                                 start_new_session=True)  # fmt: skip
         try:
             deadline = time.monotonic() + 600
@@ -219,6 +221,7 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
     seen["code"], seen["log"] = proc.returncode, (root / "jobs.log").read_text()
+    seen["held_at"] = held.read_text() if held.is_file() else None
     try:
         local.wait(timeout=600)
     finally:
@@ -237,6 +240,7 @@ def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, 
     runs, _, seen = cluster_runs
     assert seen["code"] == 0, seen["log"][-4000:]
     assert seen["both_running"], "the two cells never ran at the same time"
+    assert seen["held_at"] and seen["held_at"].endswith(f"checkpoints/{SAVE_EVERY:06d}"), seen["held_at"]
     assert seen["preempted_at"] == [SAVE_EVERY], seen
     jobs = json.loads((runs / "jobs.json").read_text())
     assert len({entry["job_id"] for entry in jobs.values()}) == 2
