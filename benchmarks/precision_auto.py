@@ -36,6 +36,20 @@ PRECISIONS = {"auto (no flag)": [], "fp32": ["--policy.precision=fp32"], "bf16":
 CHOICE = re.compile(r"diffusion_dinov3 precision: (.*)")
 
 
+def matmul_gflops() -> float:
+    """fp32 1024^2 matmul throughput of this process (the threads lerobot-train will use): the yardstick for
+    comparing a step time with another machine's, since a shared machine's speed drifts between runs."""
+    import torch
+
+    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
+    for _ in range(5):
+        a @ b
+    start, n = time.perf_counter(), 40
+    for _ in range(n):
+        a @ b
+    return 2 * 1024**3 * n / (time.perf_counter() - start) / 1e9
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("dataset", type=Path)
@@ -58,7 +72,8 @@ def main() -> None:
         )
     print(f"# {time.strftime('%Y-%m-%d %H:%M')}  dataset {args.dataset}, batch {args.batch_size}, num_workers 2, "
           f"steps {args.warmup + 1}-{args.steps} timed, {args.rounds} interleaved rounds; "
-          f"extra flags: {' '.join(args.train_arg) or 'none'}; load average at start: {os.getloadavg()[0]:.2f}")  # fmt: skip
+          f"extra flags: {' '.join(args.train_arg) or 'none'}; load average at start: {os.getloadavg()[0]:.2f}; "
+          f"1024^2 fp32 matmul {matmul_gflops():.0f} GFLOP/s")  # fmt: skip
     precisions = {k: v for k, v in PRECISIONS.items() if not (args.skip_bf16 and k == "bf16")}
     with tempfile.TemporaryDirectory() as tmp:
         pretrained = save_random_pretrained(Path(tmp))["dinov3_vits16"]
@@ -81,7 +96,7 @@ def main() -> None:
             if "bf16" in medians:
                 line += f", auto / bf16 = {medians['auto (no flag)'] / medians['bf16']:.2f}, bf16 / fp32 = {medians['bf16'] / fp32:.2f}"
             print(line)
-    print(f"# load average at end: {os.getloadavg()[0]:.2f}")
+    print(f"# load average at end: {os.getloadavg()[0]:.2f}; 1024^2 fp32 matmul {matmul_gflops():.0f} GFLOP/s")
 
 
 if __name__ == "__main__":
