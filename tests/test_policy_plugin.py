@@ -72,6 +72,7 @@ def test_defaults_are_the_study_configuration():
         ({"encoder_regime": "partial"}, "Choose one of: scratch, frozen, finetune"),
         ({"vision_encoder": "resnet18", "finetune_last_n_blocks": 2}, "applies to the DINOv3 ViT encoders only"),
         ({"encoder_input_size": 100}, "multiple of the 16 px patch size"),
+        ({"encoder_input_size": 64, "dinov3_crop_fit": "truncate"}, "set --policy.encoder_input_size=null"),
         ({"encoder_lr_scale": 0}, "encoder_lr_scale must be > 0"),
         ({"pretrained_backbone_weights": "ResNet18_Weights.IMAGENET1K_V1"}, "--policy.pretrained_encoder"),
     ],

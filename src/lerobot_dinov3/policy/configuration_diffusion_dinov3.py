@@ -204,6 +204,13 @@ class DiffusionDinov3Config(DiffusionConfig):
                 f"encoder_input_size must be a positive multiple of the 16 px patch size (e.g. 224), "
                 f"got {self.encoder_input_size}; use null to feed the crop at its native size."
             )
+        if self.encoder_input_size is not None and self.dinov3_crop_fit != "resize":
+            # A resized crop has no edge to pad or cut: the two settings would silently disagree.
+            raise _invalid(
+                f"dinov3_crop_fit={self.dinov3_crop_fit!r} applies to the crop at its native size, but "
+                f"encoder_input_size={self.encoder_input_size} resizes it; set --policy.encoder_input_size=null "
+                f"to use dinov3_crop_fit, or leave dinov3_crop_fit at 'resize'."
+            )
         if self.noise_draws_per_observation < 1:
             raise _invalid(f"noise_draws_per_observation must be >= 1, got {self.noise_draws_per_observation}.")
         if self.frozen_cache_crops < 1:

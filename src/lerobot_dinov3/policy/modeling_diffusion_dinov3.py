@@ -201,8 +201,13 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
         }
         if config is None:
             config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **hub_kwargs)
-        if config.is_vit and "dinov3_crop_fit" not in _saved_config(pretrained_name_or_path, hub_kwargs):
-            # A saved config without `dinov3_crop_fit` belongs to a ViT trained on truncated crops.
+        if (
+            config.is_vit
+            and config.encoder_input_size is None
+            and "dinov3_crop_fit" not in _saved_config(pretrained_name_or_path, hub_kwargs)
+        ):
+            # A saved config without `dinov3_crop_fit` belongs to a ViT trained on truncated crops (unless it
+            # resized them to `encoder_input_size`, which it did then as now).
             config.dinov3_crop_fit = "truncate"
         kwargs.setdefault("load_encoder_weights", False)
         return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)
