@@ -15,6 +15,8 @@
 # The final checkpoint lands in OUT_DIR/<task>/<encoder>/scratch/train/checkpoints/last/pretrained_model.
 #
 # Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (resnet18 1200, dinov3_vits16 700), BATCH (32),
+# DINOV3_INPUT (64: the ViT takes the whole 76 px crop resized to 64 px, 4x4 patches; empty: resized up to
+# 80 px, 5x5 patches, the policy's default, which costs ~1.4x the fp32 step),
 # LR (5e-4), WARMUP (100), LR_SCHEDULE (constant_with_warmup; any diffusers schedule name, e.g. cosine),
 # NOISE_DRAWS (2: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
 # only), SAVE_EVERY, EXTRA_TRAIN_ARGS (more lerobot-train flags, space-separated, e.g. for an ablation:
@@ -51,6 +53,9 @@ EVAL_EVERY=${EVAL_EVERY:-$STEPS}
 SAVE_EVERY=${SAVE_EVERY:-$(( EVAL_EVERY < STEPS / 4 ? EVAL_EVERY : STEPS / 4 ))}
 
 EXTRA=()
+if [ "$ENCODER" = dinov3_vits16 ] && [ -n "${DINOV3_INPUT-64}" ]; then
+  EXTRA+=("--train-arg=--policy.encoder_input_size=${DINOV3_INPUT-64}")
+fi
 for flag in ${EXTRA_TRAIN_ARGS:-}; do EXTRA+=("--train-arg=$flag"); done
 HERE=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${VIRTUAL_ENV:-$HERE/.venv}/bin
@@ -84,7 +89,7 @@ else
   fi
 fi
 
-stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, lr $LR $LR_SCHEDULE, $NOISE_DRAWS noise draws${EXTRA_TRAIN_ARGS:+, $EXTRA_TRAIN_ARGS}) and evaluate $EPISODES test episodes from seed 100000"
+stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, lr $LR $LR_SCHEDULE, $NOISE_DRAWS noise draws${EXTRA[*]:+, ${EXTRA[*]//--train-arg=/}}) and evaluate $EPISODES test episodes from seed 100000"
 "$BIN/lerobot-dinov3" grid --tasks "$TASK" --encoders "$ENCODER" --regimes scratch --dataset "$TASK=$DATASET" \
   --out "$OUT" --steps "$STEPS" --batch-size "$BATCH" --save-every "$SAVE_EVERY" --eval-every "$EVAL_EVERY" \
   --eval-episodes "$EPISODES" --splits test --eval-batch-size 10 --device cpu \

@@ -104,23 +104,28 @@ def test_min_max_normalization_stays_available(tiny_dataset):
     assert not torch.allclose(seen[..., QUAT], state[..., QUAT])
 
 
-def _pixel_influence(crop_fit: str) -> torch.Tensor:
+def _pixel_influence(crop_fit: str, **config) -> torch.Tensor:
     """|d features / d image| summed over channels, for one 84 px image through a tiny DINOv3 camera encoder
     in eval mode (centre 76 px crop), as a (84, 84) map."""
     from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
 
     torch.manual_seed(0)
     policy = DiffusionDinov3Policy(make_config(vision_encoder="dinov3_vits16", encoder_regime="scratch",
-                                               dinov3_crop_fit=crop_fit, dinov3_pooling="spatial_softmax"))  # fmt: skip
+                                               dinov3_crop_fit=crop_fit, dinov3_pooling="spatial_softmax",
+                                               **config))  # fmt: skip
     encoder = policy.diffusion.camera_encoders()[0].eval()
     image = torch.rand(1, 3, 84, 84, requires_grad=True)
     encoder(image).square().sum().backward()
     return image.grad.abs().sum(dim=(0, 1))
 
 
-@pytest.mark.parametrize("crop_fit", ["resize", "pad"])
-def test_every_pixel_of_the_crop_influences_the_vit(crop_fit):
-    influence = _pixel_influence(crop_fit)
+@pytest.mark.parametrize("crop_fit, config", [
+    ("resize", {}),  # to 80 px: 5x5 patches
+    ("pad", {}),
+    ("resize", {"encoder_input_size": 64}),  # down to 4x4 patches (examples/reproduce.sh's DINOv3 input)
+])  # fmt: skip
+def test_every_pixel_of_the_crop_influences_the_vit(crop_fit, config):
+    influence = _pixel_influence(crop_fit, **config)
     inside = influence[4:80, 4:80]  # the centre crop
     assert (inside > 0).all(), f"{(inside == 0).sum()} crop pixels never reach the ViT"
     assert (influence[:4] == 0).all() and (influence[80:] == 0).all()  # outside the crop: nothing
@@ -144,3 +149,11 @@ def test_a_policy_saved_before_the_crop_fit_loads_with_truncated_crops(tmp_path)
     loaded = DiffusionDinov3Policy.from_pretrained(tmp_path)
     assert loaded.config.dinov3_crop_fit == "truncate"
     assert loaded.diffusion.camera_encoders()[0].features.grid == (4, 4)
+
+    # One that resized its crops then (encoder_input_size) resized them as now, and saves and loads again.
+    saved["encoder_input_size"] = 64
+    (tmp_path / "config.json").write_text(json.dumps(saved))
+    loaded = DiffusionDinov3Policy.from_pretrained(tmp_path)
+    assert loaded.config.dinov3_crop_fit == "resize" and loaded.diffusion.camera_encoders()[0].features.grid == (4, 4)
+    loaded.save_pretrained(tmp_path / "again")
+    assert DiffusionDinov3Policy.from_pretrained(tmp_path / "again").config.encoder_input_size == 64
