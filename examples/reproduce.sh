@@ -121,5 +121,5 @@ coverage = f", coverage {result.avg_max_reward:.2f}" if task == "pusht" else ""
 print(f"\n{task}, {encoder} scratch, {steps} steps: test success {result.successes}/{result.n_episodes} = "
       f"{result.success_rate:.2f} [95% Wilson {low:.2f}, {high:.2f}]{coverage}")
 print(f"checkpoint: {cell / 'train' / 'checkpoints' / 'last' / 'pretrained_model'}")
-print(f"wall-clock: {seconds / 60:.1f} min on {describe_machine()}")
+print(f"wall-clock of this invocation: {seconds / 60:.1f} min on {describe_machine()}")
 PY
