@@ -49,9 +49,9 @@ def best_interleaved(fns, repeats: int) -> list[float]:
     return [min(own) for own in times]
 
 
-def matmul_peak(dtype: torch.dtype, repeats: int) -> float:
-    a, b = torch.randn(2048, 2048, dtype=dtype), torch.randn(2048, 2048, dtype=dtype)
-    return 2 * 2048**3 / best_seconds(lambda: a @ b, repeats)
+def matmul_peak(dtype: torch.dtype, repeats: int, side: int = 2048) -> float:
+    a, b = torch.randn(side, side, dtype=dtype), torch.randn(side, side, dtype=dtype)
+    return 2 * side**3 / best_seconds(lambda: a @ b, repeats)
 
 
 def encoders():

@@ -25,6 +25,9 @@ import tempfile
 import time
 from pathlib import Path
 
+import torch
+
+from encoder_flops import matmul_peak
 from train_loop import train
 from train_step import machine, save_random_pretrained
 
@@ -39,15 +42,7 @@ CHOICE = re.compile(r"diffusion_dinov3 precision: (.*)")
 def matmul_gflops() -> float:
     """fp32 1024^2 matmul throughput of this process (the threads lerobot-train will use): the yardstick for
     comparing a step time with another machine's, since a shared machine's speed drifts between runs."""
-    import torch
-
-    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    for _ in range(5):
-        a @ b
-    start, n = time.perf_counter(), 40
-    for _ in range(n):
-        a @ b
-    return 2 * 1024**3 * n / (time.perf_counter() - start) / 1e9
+    return matmul_peak(torch.float32, repeats=20, side=1024) / 1e9
 
 
 def main() -> None:
@@ -73,7 +68,7 @@ def main() -> None:
     print(f"# {time.strftime('%Y-%m-%d %H:%M')}  dataset {args.dataset}, batch {args.batch_size}, num_workers 2, "
           f"steps {args.warmup + 1}-{args.steps} timed, {args.rounds} interleaved rounds; "
           f"extra flags: {' '.join(args.train_arg) or 'none'}; load average at start: {os.getloadavg()[0]:.2f}; "
-          f"1024^2 fp32 matmul {matmul_gflops():.0f} GFLOP/s")  # fmt: skip
+          f"1024^2 fp32 matmul peak {matmul_gflops():.0f} GFLOP/s")  # fmt: skip
     precisions = {k: v for k, v in PRECISIONS.items() if not (args.skip_bf16 and k == "bf16")}
     with tempfile.TemporaryDirectory() as tmp:
         pretrained = save_random_pretrained(Path(tmp))["dinov3_vits16"]
@@ -96,7 +91,7 @@ def main() -> None:
             if "bf16" in medians:
                 line += f", auto / bf16 = {medians['auto (no flag)'] / medians['bf16']:.2f}, bf16 / fp32 = {medians['bf16'] / fp32:.2f}"
             print(line)
-    print(f"# load average at end: {os.getloadavg()[0]:.2f}; 1024^2 fp32 matmul {matmul_gflops():.0f} GFLOP/s")
+    print(f"# load average at end: {os.getloadavg()[0]:.2f}; 1024^2 fp32 matmul peak {matmul_gflops():.0f} GFLOP/s")
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@
 #
 # Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (resnet18 1200, dinov3_vits16 700), BATCH (32),
 # DINOV3_INPUT (64: the ViT takes the whole 76 px crop resized to 64 px, 4x4 patches; empty: resized up to
-# 80 px, 5x5 patches, the policy's default, which costs ~1.4x the fp32 step),
+# 80 px, 5x5 patches, the policy's default, whose fp32 step costs 1.2-1.5x as much),
 # LR (5e-4), WARMUP (100), LR_SCHEDULE (constant_with_warmup; any diffusers schedule name, e.g. cosine),
 # NOISE_DRAWS (2: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
 # only), SAVE_EVERY, EXTRA_TRAIN_ARGS (more lerobot-train flags, space-separated, e.g. for an ablation:
