@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -31,10 +32,14 @@ def _builds(target: Path) -> list[Path]:
 
 
 def kill_repeatedly(argv: list[str], target: Path, rng: random.Random, max_delay_s: float) -> int:
-    """Run `lerobot-dinov3 argv` KILLS times, each SIGKILLed (its whole process group, workers included) at
-    a random moment after its build directory appeared. Returns how many runs were killed mid-build."""
-    killed = 0
-    for _ in range(KILLS):
+    """Run `lerobot-dinov3 argv` until KILLS runs have been SIGKILLed (their whole process group, workers
+    included) at a random moment after their build directory appeared. Returns how many were killed mid-build.
+    A run that had moved its build into place before its kill tested nothing: its output is removed and the
+    next run's kill comes within half the time, so a fast machine gets its kills in too."""
+    killed, delay_s = 0, max_delay_s
+    for _ in range(4 * KILLS):
+        if killed == KILLS:
+            break
         proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv], env=subprocess_env(),
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
         try:
@@ -42,15 +47,22 @@ def kill_repeatedly(argv: list[str], target: Path, rng: random.Random, max_delay
             deadline = time.monotonic() + 120
             while proc.poll() is None and not set(_builds(target)) - before and time.monotonic() < deadline:
                 time.sleep(0.02)
-            time.sleep(rng.uniform(0.0, max_delay_s))
+            build = set(_builds(target)) - before
+            time.sleep(rng.uniform(0.0, delay_s))
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+            if build & set(_builds(target)):  # killed while its build directory still stood
                 killed += 1
+                assert not target.exists(), "a killed run left its output under the final name"
+            else:  # it had renamed its build into place (and was exiting, or had exited) before the kill
+                assert proc.returncode in (0, -signal.SIGKILL) and target.exists(), f"exit {proc.returncode}"
+                shutil.rmtree(target)
+                delay_s /= 2
         finally:
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-        assert not target.exists(), "a killed run left its output under the final name"
     return killed
 
 
