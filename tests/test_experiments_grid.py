@@ -317,9 +317,10 @@ def test_second_run_skips_the_finished_cell(grid_runs):
     assert "lift/resnet18/scratch: skipped" in output and "1 skipped" in output
     train_runs = (cell.logs_dir / "train.log").read_text().count("===== 20")
     eval_runs = (cell.logs_dir / f"eval_test_step_{STEPS:06d}.log").read_text().count("===== 20")
-    # The run that finished started training only if kill 2 landed before the last checkpoint, and kill 3
-    # always interrupted an evaluation; the skipped run started nothing.
-    assert 2 <= train_runs <= 3 and eval_runs == 2, (train_runs, eval_runs)
+    # Kill 3 always interrupts an evaluation. Kill 2 lands in the resumed training (then the finishing run
+    # trains again if it landed before the last checkpoint) or, on a fast machine, in the evaluation after
+    # it (one evaluation more). The skipped run started nothing.
+    assert (train_runs, eval_runs) in {(2, 2), (3, 2), (2, 3)}, (train_runs, eval_runs)
 
 
 @pytest.mark.slow
