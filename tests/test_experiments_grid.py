@@ -242,10 +242,10 @@ def grid_runs(tmp_path_factory, real_lift_dataset):
     train_log = cell.logs_dir / "train.log"
     logs = {"kills": []}
 
-    # 1: as soon as the first checkpoint is complete (mid-training; lerobot-train is held there until killed)
+    # 1: as soon as lerobot-train is held at its first checkpoint, complete (mid-training; held there until killed)
     held = runs.parent / "held_at"
-    ready = lambda: bool(cell.checkpoints())  # noqa: E731
-    logs["kills"].append(_kill_when(argv, runs.parent / "run1.log", ready, 0.0, **hold_at_first_checkpoint_env(held)))
+    hold = hold_at_first_checkpoint_env(held)
+    logs["kills"].append(_kill_when(argv, runs.parent / "run1.log", held.is_file, 0.0, **hold))
     logs["killed_at"] = sorted(cell.checkpoints())
     logs["held_at"] = held.read_text() if held.is_file() else None
     logs["run1"] = (runs.parent / "run1.log").read_text()

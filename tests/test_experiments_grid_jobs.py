@@ -211,7 +211,7 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
             while proc.poll() is None and time.monotonic() < deadline:
                 runners = holder(scratch.dir), holder(frozen.dir)
                 seen["both_running"] |= all(r is not None for r in runners)
-                if seen["preempted_at"] is None and runners[0] and scratch.checkpoints():
+                if seen["preempted_at"] is None and runners[0] and held.is_file():
                     seen["preempted_at"] = sorted(scratch.checkpoints())
                     _preempt(runners[0]["pid"], scratch)
                 time.sleep(0.1)

@@ -7,7 +7,8 @@ past it. Python imports this module at start-up when its directory is on PYTHONP
 (`conftest.hold_at_first_checkpoint_env`). With LEROBOT_DINOV3_TEST_HOLD naming a file that does not exist
 yet, the first `update_last_checkpoint` of any process (of a checkpoint under LEROBOT_DINOV3_TEST_HOLD_UNDER,
 where that is set: one cell of a grid) writes that file (the checkpoint's path) and then sleeps until the
-test kills or preempts the run; every later one, including the resumed run's, passes.
+test kills or preempts the run; every later one, including the resumed run's, passes. Tests act when the
+file appears, not when the checkpoint directory does: the checkpoint is then complete and the run held.
 """
 
 from __future__ import annotations
@@ -27,12 +28,17 @@ def _holding(update_last_checkpoint):
         under = os.environ.get("LEROBOT_DINOV3_TEST_HOLD_UNDER")
         if under and not Path(checkpoint_dir).resolve().is_relative_to(Path(under).resolve()):
             return result
+        # The marker appears whole or not at all (written aside, then linked: linking fails if it exists), so
+        # a test that acts the moment it appears never reads it half-written, and the run is held by then.
+        marker = Path(os.environ["LEROBOT_DINOV3_TEST_HOLD"])
+        aside = marker.with_name(f"{marker.name}.{os.getpid()}")
+        aside.write_text(str(checkpoint_dir))
         try:
-            fd = os.open(os.environ["LEROBOT_DINOV3_TEST_HOLD"], os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            os.link(aside, marker)
         except FileExistsError:
             return result
-        os.write(fd, str(checkpoint_dir).encode())
-        os.close(fd)
+        finally:
+            aside.unlink()
         while True:
             time.sleep(1)
 
