@@ -37,8 +37,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=REPO / "outputs" / "demo")
     parser.add_argument("--demos", type=int, default=12)
-    parser.add_argument("--steps", type=int, default=150)
-    parser.add_argument("--episodes", type=int, default=4, help="test rollouts (train rollouts: half)")
+    parser.add_argument("--steps", type=int, default=60)
+    parser.add_argument("--episodes", type=int, default=2, help="test rollouts, and as many train rollouts")
     parser.add_argument("--fresh", action="store_true", help="delete outputs/demo first")
     args = parser.parse_args()
     out: Path = args.out
@@ -64,8 +64,9 @@ def main() -> None:
         "--tasks", "lift", "--encoders", "resnet18", "--regimes", "scratch", "--dataset", f"lift={dataset}",
         "--out", str(runs), "--steps", str(args.steps), "--batch-size", "16", "--save-every", str(args.steps // 2),
         "--eval-every", str(args.steps),
-        "--eval-episodes", str(args.episodes), "--train-episodes", str(max(1, args.episodes // 2)),
-        "--eval-batch-size", "1", "--device", "cpu",
+        "--eval-episodes", str(args.episodes), "--train-episodes", str(args.episodes),
+        # Two envs per lerobot-eval, each in its own process: the two cores step and render in parallel.
+        "--eval-batch-size", "2", "--device", "cpu",
         "--train-arg=--num_workers=0",
         # The reproduce_lift.sh schedule, scaled: the study's 500 warm-up steps would outlast the whole run.
         "--train-arg=--policy.optimizer_lr=5e-4", f"--train-arg=--policy.scheduler_warmup_steps={max(1, args.steps // 12)}",
