@@ -47,6 +47,9 @@ def _training_facts(model_dir: Path) -> tuple[int | None, str | None]:
 
 
 def push(run_dir: Path, repo_id: str, checkpoint: str = "last", private: bool = False) -> str:
+    run_dir = Path(run_dir)
+    model_dir = find_pretrained_model(run_dir, checkpoint)  # a wrong path is told before LeRobot is imported
+
     import httpx
     from huggingface_hub import HfApi
     from huggingface_hub.errors import HfHubHTTPError
@@ -57,8 +60,6 @@ def push(run_dir: Path, repo_id: str, checkpoint: str = "last", private: bool = 
     from lerobot_dinov3.experiments.checkpoint_check import verify_pretrained_model
     from lerobot_dinov3.policy.model_card import build_model_card
 
-    run_dir = Path(run_dir)
-    model_dir = find_pretrained_model(run_dir, checkpoint)
     verify_pretrained_model(model_dir)  # before anything is uploaded
     config = PreTrainedConfig.from_pretrained(model_dir)
     steps, dataset = _training_facts(model_dir)
