@@ -14,8 +14,9 @@ export HF_HUB_DISABLE_XET ?= 1
 export TOKENIZERS_PARALLELISM ?= false
 
 # Two test processes, one test file each at a time (module fixtures are built once): on a 2-core machine
-# one process's interpreter start-ups and simulator builds overlap the other's work. TEST_WORKERS=0 runs
-# everything in this process.
+# one process's interpreter start-ups and simulator builds overlap the other's work. Files go out in
+# collection order, slow files first (tests/conftest.py), not xdist's default of most tests first.
+# TEST_WORKERS=0 runs everything in this process.
 TEST_WORKERS ?= 2
 PYTEST_ARGS ?=
 DEMO_ARGS ?=
@@ -31,7 +32,7 @@ $(STAMP): pyproject.toml
 	@touch $@
 
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
+	$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder $(PYTEST_ARGS)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks examples

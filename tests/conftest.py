@@ -30,6 +30,14 @@ REPO = Path(__file__).resolve().parents[1]
 BIN = Path(os.environ.get("VIRTUAL_ENV", REPO / ".venv")) / "bin"
 
 
+def pytest_collection_modifyitems(config, items):
+    """Files with slow tests first, the rest after them in their usual order. `make test` deals whole files
+    to its workers in this order (--dist loadfile --no-loadscope-reorder): long files start early and the
+    many quick ones fill in around them, so that no long file is left to run alone at the end."""
+    slow_files = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow_files)
+
+
 def lerobot_script(name: str) -> str:
     """Path of a real console script (lerobot-train, lerobot-eval, accelerate) in this venv."""
     path = BIN / name

@@ -1,4 +1,6 @@
-"""`lerobot-train --policy.type=diffusion_dinov3` runs on every converted dataset (robomimic delta/abs, Push-T)."""
+"""`lerobot-train --policy.type=diffusion_dinov3` runs on every converted dataset: robomimic with abs actions and
+Push-T here; robomimic with delta actions (the converter's default) from scripted demos in
+test_experts_generate.py's end-to-end test."""
 
 from __future__ import annotations
 
@@ -30,8 +32,8 @@ def converted(tmp_path, kind, *flags):
 
 @pytest.mark.parametrize(
     "kind, flags",
-    [("robomimic", ["--action-space", "delta"]), ("robomimic", ["--action-space", "abs"]), ("pusht", [])],
-    ids=["robomimic-delta", "robomimic-abs", "pusht"],
+    [("robomimic", ["--action-space", "abs"]), ("pusht", [])],
+    ids=["robomimic-abs", "pusht"],
 )
 def test_lerobot_train_runs_on_converted_dataset(tmp_path, kind, flags):
     root = converted(tmp_path, kind, *flags)

@@ -1,11 +1,9 @@
-"""Env configs without simulators: registration, validation, declared features, light import, pickling,
-rotation_6d, and the init-states file format."""
+"""Env configs without simulators: registration, validation, declared features, pickling, rotation_6d, and the
+init-states file format. (That importing them pulls in no simulator is in test_policy_plugin.py.)"""
 
 from __future__ import annotations
 
 import pickle
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -29,18 +27,6 @@ def test_env_types_registered():
     choices = EnvConfig.get_known_choices()
     assert choices["robomimic"] is RobomimicEnvConfig
     assert choices["pusht_dp"] is PushtDPEnvConfig
-
-
-def test_configs_module_is_light():
-    """LeRobot imports the plugin in every script: no simulator or pygame import may ride along."""
-    code = (
-        "import sys, lerobot_dinov3\n"
-        "from lerobot_dinov3.envs import configs\n"
-        "configs.RobomimicEnvConfig(task='square', action_space='abs'); configs.PushtDPEnvConfig()\n"
-        "heavy = [m for m in ('robosuite', 'mujoco', 'gym_pusht', 'pygame', 'pymunk') if m in sys.modules]\n"
-        "assert not heavy, heavy\n"
-    )
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
 
 
 @pytest.mark.parametrize("action_space", ["delta", "abs"])

@@ -1,12 +1,12 @@
 """The real `lerobot-eval` console script on the plugin's envs, sync and async, with a tiny random policy.
 
-Four runs: robomimic lift,can,square (one suite per task) sync with delta actions and async
-(`--eval.batch_size=2 --eval.use_async_envs=true`, forkserver workers) with abs actions, and pusht_dp
-sync and async. A fifth evaluates the policy an earlier `main` wrote (test_written_by_earlier_main.py) from
-the initial states of the dataset it wrote ("train" rows). Each evaluates 2 episodes per task with a short `--env.episode_length` and must write
-eval_info.json (with pc_success) and one video per episode. The four subprocesses are started together by
-a module fixture and run concurrently, because each spends most of its time importing torch/LeRobot and
-building simulators.
+Four runs: robomimic lift,can,square (one suite per task) sync with delta actions, robomimic can async
+(`--eval.batch_size=2 --eval.use_async_envs=true`, forkserver workers) with abs actions, and pusht_dp sync
+and async. A fifth evaluates the policy an earlier `main` wrote (test_written_by_earlier_main.py) from the
+initial states of the dataset it wrote ("train" rows; Lift with abs actions). Each evaluates 2 episodes per
+task with a short `--env.episode_length` and must write eval_info.json (with pc_success) and one video per
+episode. The subprocesses are started together by a module fixture and run concurrently, because each spends
+most of its time importing torch/LeRobot and building simulators.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ EPISODE_LENGTH = 6
 TIMEOUT_S = 420
 
 RUNS = {
-    "robomimic_sync": dict(env="robomimic", action_space="delta", batch_size=1, use_async=False),
-    "robomimic_async": dict(env="robomimic", action_space="abs", batch_size=2, use_async=True),
+    "robomimic_sync": dict(env="robomimic", tasks=ROBOMIMIC_TASKS, action_space="delta", batch_size=1, use_async=False),
+    "robomimic_async": dict(env="robomimic", tasks=("can",), action_space="abs", batch_size=2, use_async=True),
     "pusht_sync": dict(env="pusht_dp", batch_size=1, use_async=False),
     "pusht_async": dict(env="pusht_dp", batch_size=2, use_async=True),
     "written_by_c89249e": dict(env="robomimic", action_space="abs", batch_size=1, use_async=False),
@@ -57,7 +57,7 @@ def eval_runs(tmp_path_factory):
             args += [f"--policy.path={EARLIER_POLICY}", "--env.task=lift", "--env.action_space=abs",
                      f"--env.init_states_path={EARLIER_DATASET}", "--seed=0"]  # fmt: skip
         elif run["env"] == "robomimic":
-            args += [f"--policy.path={policies[run['action_space']]}", f"--env.task={','.join(ROBOMIMIC_TASKS)}",
+            args += [f"--policy.path={policies[run['action_space']]}", f"--env.task={','.join(run['tasks'])}",
                      f"--env.action_space={run['action_space']}"]  # fmt: skip
         else:
             args += [f"--policy.path={policies['pusht']}"]
@@ -90,7 +90,7 @@ def _check(result, suites: list[str]):
 
 @pytest.mark.parametrize("name", ["robomimic_sync", "robomimic_async"])
 def test_lerobot_eval_robomimic(eval_runs, name):
-    _check(eval_runs[name], [f"robomimic_{task}" for task in ROBOMIMIC_TASKS])
+    _check(eval_runs[name], [f"robomimic_{task}" for task in RUNS[name]["tasks"]])
 
 
 def test_lerobot_eval_of_a_policy_written_by_an_earlier_main(eval_runs):

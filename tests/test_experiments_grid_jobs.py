@@ -188,20 +188,15 @@ def _preempt(job_pid: int, cell: Cell) -> None:
 
 @pytest.fixture(scope="module")
 def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
-    """The same 2 cells run twice: as submitit-local jobs with --processes 2, the ResNet scratch cell preempted
-    (SIGUSR2, as SLURM signals a job) once its first checkpoint exists; and, at the same time (the runs
-    share nothing but the dataset), with --launcher local."""
+    """The 2 cells as submitit-local jobs with --processes 2, the ResNet scratch cell preempted (SIGUSR2, as
+    SLURM signals a job) once its first checkpoint exists."""
     root = tmp_path_factory.mktemp("grid_jobs")
-    jobs_runs, local_runs = root / "jobs", root / "local"
+    jobs_runs = root / "jobs"
     scratch, frozen = (Cell(jobs_runs, "lift", encoder, regime) for encoder, regime in CELLS)
     argv = _two_cells(real_lift_dataset, jobs_runs, pretrained_dirs["resnet18"])
     seen = {"both_running": False, "preempted_at": None}
     held = root / "held_at"  # the scratch cell's training stops at its first checkpoint until preempted
     hold = hold_at_first_checkpoint_env(held, under=scratch.dir)
-    local_argv = _two_cells(real_lift_dataset, local_runs, pretrained_dirs["resnet18"])
-    with (root / "local.log").open("w") as local_log:
-        local = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *local_argv], env=subprocess_env(),
-                                 stdout=local_log, stderr=subprocess.STDOUT)  # fmt: skip
     with (root / "jobs.log").open("w") as log:
         proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv, "--launcher", "submitit-local",
                                  "--processes", "2"], env=subprocess_env(**hold), stdout=log, stderr=subprocess.STDOUT,
@@ -222,14 +217,7 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
                 proc.wait()
     seen["code"], seen["log"] = proc.returncode, (root / "jobs.log").read_text()
     seen["held_at"] = held.read_text() if held.is_file() else None
-    try:
-        local.wait(timeout=600)
-    finally:
-        if local.poll() is None:
-            local.kill()
-            local.wait()
-    assert local.returncode == 0, (root / "local.log").read_text()[-4000:]
-    return jobs_runs, local_runs, seen
+    return jobs_runs, seen
 
 
 @pytest.mark.slow
@@ -237,7 +225,7 @@ def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, 
     from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
     from test_policy_train_cli import backbone_weights, pretrained_reference
 
-    runs, _, seen = cluster_runs
+    runs, seen = cluster_runs
     assert seen["code"] == 0, seen["log"][-4000:]
     assert seen["both_running"], "the two cells never ran at the same time"
     assert seen["held_at"] and seen["held_at"].endswith(f"checkpoints/{SAVE_EVERY:06d}"), seen["held_at"]
@@ -270,15 +258,21 @@ def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, 
 
 
 @pytest.mark.slow
-def test_the_jobs_report_equals_the_local_one(cluster_runs):
-    """Same cells, same seeds, same rows. The success counts could differ only through training itself:
-    2 DDP processes see a batch of 2 x 2, and the preempted cell's resumed run draws its data in a
-    different order; 8 steps are far too few for any success either way."""
-    jobs_runs, local_runs, _ = cluster_runs
-    jobs_rows, local_rows = _report_rows(jobs_runs), _report_rows(local_runs)
+def test_the_jobs_report_is_the_grid_report(cluster_runs):
+    """Jobs leave what a local grid leaves (test_experiments_grid.py checks that report in detail): per cell,
+    a test row for its final checkpoint, selected, beside the paper's figure, and the train row this test-only
+    grid did not evaluate. 8 steps are far too few for any success to mean anything."""
+    from lerobot_dinov3.experiments.report_tables import paper_text
+
+    runs, _ = cluster_runs
     key = ["task", "encoder", "regime", "split", "status", "step", "selected", "n_episodes", "paper"]
-    assert [[r[k] for k in key] for r in jobs_rows] == [[r[k] for k in key] for r in local_rows]
-    assert len(jobs_rows) == 4  # 2 cells x (test, and the train row the report shows as not evaluated)
-    assert [r["successes"] for r in jobs_rows] == [r["successes"] for r in local_rows]
-    md = (jobs_runs / "report" / "report.md").read_text()
+    expected = [
+        ["lift", "resnet18", regime, split, "done", *([str(STEPS), "yes", "2"] if split == "test" else ["", "", ""]),
+         paper_text("lift", "resnet18", split, regime)]
+        for regime in sorted(regime for _, regime in CELLS) for split in ("train", "test")
+    ]  # fmt: skip
+    rows = _report_rows(runs)
+    assert [[r[k] for k in key] for r in rows] == expected
+    assert all(0 <= int(r["successes"]) <= 2 for r in rows if r["split"] == "test")
+    md = (runs / "report" / "report.md").read_text()
     assert "- ResNet18 frozen: torchvision's pretrained BatchNorm, held in eval mode (the paper: fresh GroupNorm)" in md

@@ -7,6 +7,8 @@ import torch
 
 from policy_helpers import needs_native_bf16, observation, pretrained_policy, training_batch
 
+pytestmark = pytest.mark.slow
+
 
 def _policy(pretrained_dirs, encoder_regime: str = "finetune", **overrides):
     """A tiny DINOv3 policy (2-level U-Net, 2 DDIM steps) with seeded heads: equal weights every call."""

@@ -20,10 +20,13 @@ def test_lerobot_discovers_the_plugin_by_distribution_name():
 
 
 def test_import_is_light():
+    """LeRobot imports the plugin in every script: the policy's modeling code, simulators, pygame and the
+    dataset readers stay out until used, also once the env configs are built."""
     code = (
-        "import sys, json; import lerobot_policy_dinov3; "
+        "import sys, json; import lerobot_policy_dinov3; from lerobot_dinov3.envs import configs; "
+        "configs.RobomimicEnvConfig(task='square', action_space='abs'); configs.PushtDPEnvConfig(); "
         "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in "
-        "('robosuite', 'mujoco', 'gym_pusht', 'pymunk', 'h5py', 'zarr') or 'modeling_diffusion_dinov3' in m)))"
+        "('robosuite', 'mujoco', 'gym_pusht', 'pygame', 'pymunk', 'h5py', 'zarr') or 'modeling_diffusion_dinov3' in m)))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=subprocess_env())
     assert out.returncode == 0, out.stderr

@@ -64,9 +64,19 @@ def pretrained_reference(encoder: str, regime: str, pretrained_dirs) -> dict[str
     return backbone_weights(DiffusionDinov3Policy(config))
 
 
-@pytest.mark.parametrize("regime", ["scratch", "frozen", "finetune"])
-@pytest.mark.parametrize("encoder", ["dinov3_vits16", "resnet18"])
+@pytest.mark.parametrize(
+    "encoder, regime",
+    [
+        ("dinov3_vits16", "scratch"),
+        ("dinov3_vits16", "frozen"),
+        ("dinov3_vits16", "finetune"),
+        ("resnet18", "finetune"),
+    ],
+)
 def test_lerobot_train_every_encoder_and_regime(tmp_path, tiny_dataset, pretrained_dirs, encoder, regime):
+    """The other two cells go through lerobot-train in other files: ResNet-18 scratch is trained, resumed and
+    evaluated in test_experiments_grid.py and loaded back bit for bit in test_push_hub.py; ResNet-18 frozen
+    trains in two DDP processes in test_experiments_grid_jobs.py (backbone untouched, EMA stepped and moved)."""
     from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy
 
     output = tmp_path / "run"

@@ -19,12 +19,14 @@ from conftest import lerobot_script, subprocess_env
 
 TOKEN = "hf_localtesttoken_0123456789abcdef"
 
+pytestmark = pytest.mark.slow
 
-@pytest.fixture
-def hub(tmp_path):
+
+@pytest.fixture(scope="module")
+def hub(tmp_path_factory):
     from lerobot_dinov3.hub.server import LocalHubServer
 
-    with LocalHubServer(tmp_path / "registry", tokens={TOKEN: ["lab"]}) as server:
+    with LocalHubServer(tmp_path_factory.mktemp("hub") / "registry", tokens={TOKEN: ["lab"]}) as server:
         yield server
 
 
@@ -35,39 +37,63 @@ def hub_env(hub) -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def trained_run(tmp_path_factory, tiny_dataset):
-    """A real lerobot-train run whose weights exceed 10 MB (so they go through LFS), plus an eval result."""
+def trained_run(tmp_path_factory, tiny_dataset, hub):
+    """A real lerobot-train run that pushes its policy to the registry at the end (`--policy.push_to_hub`),
+    whose weights exceed 10 MB (so they go through LFS), plus an eval result for `lerobot-dinov3 push`."""
     out = tmp_path_factory.mktemp("push") / "run"
     cmd = [lerobot_script("lerobot-train"), "--policy.type=diffusion_dinov3", "--policy.vision_encoder=resnet18",
            "--policy.encoder_regime=scratch", "--policy.use_separate_rgb_encoder_per_camera=false",
-           "--policy.push_to_hub=false", "--policy.device=cpu", "--policy.down_dims=[32,64,128]",
-           "--dataset.repo_id=test/tiny_robomimic", f"--dataset.root={tiny_dataset}", "--steps=2", "--batch_size=2",
-           "--num_workers=0", "--save_freq=2", "--wandb.enable=false", f"--output_dir={out}"]  # fmt: skip
-    result = subprocess.run(cmd, capture_output=True, text=True, env=subprocess_env(), timeout=300)
+           "--policy.push_to_hub=true", "--policy.repo_id=lab/pushed-by-train", "--policy.device=cpu",
+           "--policy.down_dims=[32,64,128]", "--dataset.repo_id=test/tiny_robomimic", f"--dataset.root={tiny_dataset}",
+           "--steps=2", "--batch_size=2", "--num_workers=0", "--save_freq=2", "--wandb.enable=false",
+           f"--output_dir={out}"]  # fmt: skip
+    result = subprocess.run(cmd, capture_output=True, text=True, env=hub_env(hub), timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     eval_dir = out / "eval" / "test_seed100000"
     eval_dir.mkdir(parents=True)
     overall = {"n_episodes": 10, "pc_success": 80.0, "avg_max_reward": 0.8, "avg_sum_reward": 0.8}
     (eval_dir / "eval_info.json").write_text(json.dumps({"overall": overall}))
-    return out
+    return out, result
 
 
-def load_in_client(hub, repo_id: str, out: Path) -> subprocess.CompletedProcess:
-    code = (
-        "import sys, lerobot_dinov3; from safetensors.torch import save_file;"
-        "from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy;"
-        f"p = DiffusionDinov3Policy.from_pretrained({repo_id!r});"
-        f"save_file({{k: v.contiguous() for k, v in p.state_dict().items()}}, {str(out)!r})"
-    )
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=hub_env(hub), timeout=300)
+def weights(run: Path) -> Path:
+    return run / "checkpoints" / "last" / "pretrained_model" / "model.safetensors"
 
 
-def test_push_command_round_trips_bit_identical_weights(hub, trained_run, tmp_path):
-    model_dir = trained_run / "checkpoints" / "last" / "pretrained_model"
-    assert (model_dir / "model.safetensors").stat().st_size > 10 * 1024 * 1024
-    push = subprocess.run([lerobot_script("lerobot-dinov3"), "push", str(trained_run), "--repo-id", "lab/dinov3-lift"],
+@pytest.fixture(scope="module")
+def pushed(hub, trained_run, tmp_path_factory):
+    """The run pushed again with `lerobot-dinov3 push`, then both repos (this one and the one lerobot-train
+    pushed) downloaded by `from_pretrained` in one fresh client process, as a user's machine would."""
+    run, _ = trained_run
+    push = subprocess.run([lerobot_script("lerobot-dinov3"), "push", str(run), "--repo-id", "lab/dinov3-lift"],
                           capture_output=True, text=True, env=hub_env(hub), timeout=300)  # fmt: skip
     assert push.returncode == 0, push.stderr[-3000:]
+    out = tmp_path_factory.mktemp("downloaded")
+    repos = {"lab/dinov3-lift": out / "cli.safetensors", "lab/pushed-by-train": out / "train.safetensors"}
+    targets = {repo_id: str(path) for repo_id, path in repos.items()}
+    code = (
+        "from safetensors.torch import save_file\n"
+        "from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Policy\n"
+        f"for repo_id, path in {targets!r}.items():\n"
+        "    p = DiffusionDinov3Policy.from_pretrained(repo_id)\n"
+        "    save_file({k: v.contiguous() for k, v in p.state_dict().items()}, path)"
+    )
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=hub_env(hub),
+                            timeout=300)  # fmt: skip
+    assert loaded.returncode == 0, loaded.stderr[-3000:]
+    return push, loaded, repos
+
+
+def assert_same_weights(saved: Path, downloaded: Path) -> None:
+    original, client = load_file(saved), load_file(downloaded)
+    assert original.keys() <= client.keys()
+    assert all(torch.equal(original[k], client[k]) for k in original)
+
+
+def test_push_command_round_trips_bit_identical_weights(hub, trained_run, pushed):
+    run, _ = trained_run
+    push, loaded, downloaded = pushed
+    assert weights(run).stat().st_size > 10 * 1024 * 1024
     assert f"{hub.url}/lab/dinov3-lift" in push.stdout
     _, repo = hub.hub.snapshot("lab/dinov3-lift")  # the current revision
     assert any(p.stat().st_size > 10 * 1024 * 1024 for p in (hub.hub.root / ".lfs").iterdir())  # via LFS
@@ -75,37 +101,21 @@ def test_push_command_round_trips_bit_identical_weights(hub, trained_run, tmp_pa
     assert "| vision encoder | `resnet18` |" in card and "| encoder regime | `scratch` |" in card
     assert "| training steps | 2 |" in card and "test/tiny_robomimic" in card
     assert "0.80 [0.49, 0.94] (8/10)" in card
-
-    loaded = load_in_client(hub, "lab/dinov3-lift", tmp_path / "loaded.safetensors")
-    assert loaded.returncode == 0, loaded.stderr[-3000:]
-    original, downloaded = load_file(model_dir / "model.safetensors"), load_file(tmp_path / "loaded.safetensors")
-    shared = original.keys() & downloaded.keys()
-    assert shared == original.keys()
-    assert all(torch.equal(original[k], downloaded[k]) for k in shared)
+    assert_same_weights(weights(run), downloaded["lab/dinov3-lift"])
     for output in (push.stdout, push.stderr, loaded.stdout, loaded.stderr):
         assert TOKEN not in output
 
 
-def test_lerobot_train_push_to_hub_against_a_custom_endpoint(hub, tiny_dataset, tmp_path):
-    out = tmp_path / "run"
-    cmd = [lerobot_script("lerobot-train"), "--policy.type=diffusion_dinov3", "--policy.vision_encoder=resnet18",
-           "--policy.encoder_regime=scratch", "--policy.push_to_hub=true", "--policy.repo_id=lab/pushed-by-train",
-           "--policy.device=cpu", "--policy.down_dims=[32,64,128]", "--dataset.repo_id=test/tiny_robomimic",
-           f"--dataset.root={tiny_dataset}", "--steps=2", "--batch_size=2", "--num_workers=0", "--save_freq=2",
-           "--wandb.enable=false", f"--output_dir={out}"]  # fmt: skip
-    result = subprocess.run(cmd, capture_output=True, text=True, env=hub_env(hub), timeout=300)
-    assert result.returncode == 0, result.stderr[-3000:]
+def test_lerobot_train_push_to_hub_against_a_custom_endpoint(hub, trained_run, pushed):
+    run, result = trained_run
+    _, _, downloaded = pushed
     assert TOKEN not in result.stdout + result.stderr
     _, repo = hub.hub.snapshot("lab/pushed-by-train")
     assert {"README.md", "config.json", "model.safetensors", "policy_preprocessor.json"} <= {
         p.name for p in repo.iterdir()
     }
     assert "| encoder regime | `scratch` |" in (repo / "README.md").read_text()
-    loaded = load_in_client(hub, "lab/pushed-by-train", tmp_path / "loaded.safetensors")
-    assert loaded.returncode == 0, loaded.stderr[-3000:]
-    original = load_file(out / "checkpoints" / "last" / "pretrained_model" / "model.safetensors")
-    downloaded = load_file(tmp_path / "loaded.safetensors")
-    assert all(torch.equal(original[k], downloaded[k]) for k in original)
+    assert_same_weights(weights(run), downloaded["lab/pushed-by-train"])
 
 
 def test_push_of_a_directory_without_a_policy_is_one_clear_error(hub, tmp_path):
@@ -187,7 +197,7 @@ def test_push_refuses_a_corrupt_checkpoint_before_uploading_anything(hub, traine
     from lerobot_dinov3.cli import main
 
     model = tmp_path / "policy"
-    shutil.copytree(trained_run / "checkpoints" / "last" / "pretrained_model", model)
+    shutil.copytree(trained_run[0] / "checkpoints" / "last" / "pretrained_model", model)
     expected = damage(model)
     assert main(["push", str(model), "--repo-id", "lab/corrupt"]) == 2
     stderr = capsys.readouterr().err
