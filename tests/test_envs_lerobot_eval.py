@@ -1,11 +1,12 @@
 """The real `lerobot-eval` console script on the plugin's envs, sync and async, with a tiny random policy.
 
-Four runs: robomimic lift,can,square (one suite per task) sync with delta actions, robomimic can async
-(`--eval.batch_size=2 --eval.use_async_envs=true`, forkserver workers) with abs actions, and pusht_dp sync
-and async. A fifth evaluates the policy an earlier `main` wrote (test_written_by_earlier_main.py) from the
-initial states of the dataset it wrote ("train" rows; Lift with abs actions). Each evaluates 2 episodes per
-task with a short `--env.episode_length` and must write eval_info.json (with pc_success) and one video per
-episode. The subprocesses are started together by a module fixture and run concurrently, because each spends
+Three runs: robomimic lift,can,square (one suite per task) sync with delta actions, robomimic can async
+(`--eval.batch_size=2 --eval.use_async_envs=true`, forkserver workers) with abs actions, and pusht_dp async
+(the sync vector env is the robomimic run's; Push-T's env in this process is test_envs_pusht.py's). A fourth
+evaluates the policy an earlier `main` wrote (test_written_by_earlier_main.py) from the initial states of the
+dataset it wrote ("train" rows; Lift with abs actions). Each evaluates 2 episodes per task with a short
+`--env.episode_length` and must write eval_info.json (with pc_success) and one video per episode.
+The subprocesses are started together by a module fixture and run concurrently, because each spends
 most of its time importing torch/LeRobot and building simulators.
 """
 
@@ -30,7 +31,6 @@ TIMEOUT_S = 420
 RUNS = {
     "robomimic_sync": dict(env="robomimic", tasks=ROBOMIMIC_TASKS, action_space="delta", batch_size=1, use_async=False),
     "robomimic_async": dict(env="robomimic", tasks=("can",), action_space="abs", batch_size=2, use_async=True),
-    "pusht_sync": dict(env="pusht_dp", batch_size=1, use_async=False),
     "pusht_async": dict(env="pusht_dp", batch_size=2, use_async=True),
     "written_by_c89249e": dict(env="robomimic", action_space="abs", batch_size=1, use_async=False),
 }
@@ -97,8 +97,7 @@ def test_lerobot_eval_of_a_policy_written_by_an_earlier_main(eval_runs):
     _check(eval_runs["written_by_c89249e"], ["robomimic_lift"])
 
 
-@pytest.mark.parametrize("name", ["pusht_sync", "pusht_async"])
-def test_lerobot_eval_pusht(eval_runs, name):
-    info = _check(eval_runs[name], ["pusht_dp"])
+def test_lerobot_eval_pusht(eval_runs):
+    info = _check(eval_runs["pusht_async"], ["pusht_dp"])
     # The DP score (max clip(coverage/0.95) over the episode) is LeRobot's max_reward.
     assert all(0.0 <= r <= 1.0 for r in info["per_task"][0]["metrics"]["max_rewards"])
