@@ -57,15 +57,20 @@ def subprocess_env(**extra: str) -> dict[str, str]:
     return env
 
 
-def hold_at_first_checkpoint_env(marker: Path, under: Path | None = None) -> dict[str, str]:
-    """`subprocess_env` extras under which lerobot-train stops after its first checkpoint (under `under`)
-    until it is killed, and writes that checkpoint's path to `marker` (tests/hold_at_first_checkpoint/)."""
-    path = os.pathsep.join(
-        p for p in (str(REPO / "tests" / "hold_at_first_checkpoint"), os.environ.get("PYTHONPATH")) if p
-    )
-    env = {"PYTHONPATH": path, "LEROBOT_DINOV3_TEST_HOLD": str(marker)}
-    if under is not None:
-        env["LEROBOT_DINOV3_TEST_HOLD_UNDER"] = str(under)
+def train_hooks_env(
+    hold: Path | None = None, hold_under: Path | None = None, hang_at_exit_under: Path | None = None
+) -> dict[str, str]:
+    """`subprocess_env` extras that install tests/train_hooks/ in every lerobot-train started under them:
+    `hold`: training stops after its first checkpoint (under `hold_under`, where given) until it is killed, and
+    writes that checkpoint's path to `hold`; `hang_at_exit_under`: a run with its output there never exits."""
+    path = os.pathsep.join(p for p in (str(REPO / "tests" / "train_hooks"), os.environ.get("PYTHONPATH")) if p)
+    env = {"PYTHONPATH": path}
+    if hold is not None:
+        env["LEROBOT_DINOV3_TEST_HOLD"] = str(hold)
+    if hold_under is not None:
+        env["LEROBOT_DINOV3_TEST_HOLD_UNDER"] = str(hold_under)
+    if hang_at_exit_under is not None:
+        env["LEROBOT_DINOV3_TEST_HANG_AT_EXIT_UNDER"] = str(hang_at_exit_under)
     return env
 
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import hold_at_first_checkpoint_env, make_robomimic_like_dataset, subprocess_env
+from conftest import make_robomimic_like_dataset, subprocess_env, train_hooks_env
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.errors import UserError
@@ -124,6 +124,7 @@ def test_pusht_commands(tmp_path):
         (["--tasks", "lift", "--encoders", "vit_huge"], "unknown encoder vit_huge"),
         (["--tasks", "lift", "--pretrained", "resnet18"], "expects KEY=VALUE"),
         (["--tasks", "lift", "--steps", "0"], "--steps must be positive"),
+        (["--tasks", "lift", "--train-exit-grace", "-1"], "--train-exit-grace must be 0 or more seconds, got -1"),
     ],
 )
 def test_bad_grid_input(tmp_path, lift_dataset, extra, message):
@@ -180,6 +181,39 @@ def test_logs_never_contain_the_token(tmp_path):
                       tmp_path / "x.log", env)  # fmt: skip
     text = (tmp_path / "x.log").read_text()
     assert code == 3 and TOKEN not in text and "token is ***" in text and "exit code 3" in text
+
+
+def test_a_command_is_not_waited_for_past_its_exit_or_its_work(tmp_path, monkeypatch):
+    """A grandchild that keeps the output open after the command exits does not block the caller, and a
+    command that has done its work but does not exit is ended, with what it started, after the grace."""
+    import psutil
+
+    from lerobot_dinov3.experiments import logged_run
+
+    monkeypatch.setattr(logged_run, "DRAIN_S", 0.5)
+    keeps_pipe = (
+        "import subprocess, sys; child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); "
+        "print('left', child.pid)"
+    )
+    start = time.monotonic()
+    assert logged_run.run_logged([sys.executable, "-c", keeps_pipe], tmp_path / "pipe.log") == 0
+    assert time.monotonic() - start < 30
+    text = (tmp_path / "pipe.log").read_text()
+    psutil.Process(int(re.search(r"left (\d+)", text)[1])).kill()
+    assert "still holds its output open" in text and "exit code 0" in text
+
+    marker = tmp_path / "done"
+    hangs = (f"import pathlib, subprocess, sys, time; child = subprocess.Popen([sys.executable, '-c', 'import time; time.sleep(60)']); "
+             f"print('child', child.pid, flush=True); pathlib.Path({str(marker)!r}).touch(); time.sleep(60); sys.exit(5)")  # fmt: skip
+    start = time.monotonic()
+    code = logged_run.run_logged(
+        [sys.executable, "-c", hangs], tmp_path / "hang.log", finished=marker.is_file, exit_grace_s=1
+    )
+    assert code == 0 and time.monotonic() - start < 30
+    text = (tmp_path / "hang.log").read_text()
+    assert "still running 1 s later: ended it and every process it started" in text and "exit code 0" in text
+    child = int(re.search(r"child (\d+)", text)[1])
+    assert not psutil.pid_exists(child) or psutil.Process(child).status() == psutil.STATUS_ZOMBIE
 
 
 # ---- end to end ----------------------------------------------------------------------------------------
@@ -244,7 +278,7 @@ def grid_runs(tmp_path_factory, real_lift_dataset):
 
     # 1: as soon as lerobot-train is held at its first checkpoint, complete (mid-training; held there until killed)
     held = runs.parent / "held_at"
-    hold = hold_at_first_checkpoint_env(held)
+    hold = train_hooks_env(hold=held)
     logs["kills"].append(_kill_when(argv, runs.parent / "run1.log", held.is_file, 0.0, **hold))
     logs["killed_at"] = sorted(cell.checkpoints())
     logs["held_at"] = held.read_text() if held.is_file() else None

@@ -19,10 +19,11 @@ import sys
 import time
 from pathlib import Path
 
+import psutil
 import pytest
 import torch
 
-from conftest import hold_at_first_checkpoint_env, subprocess_env
+from conftest import subprocess_env, train_hooks_env
 from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock, holder
 from lerobot_dinov3.experiments.cells import FAILED, GRID_MANIFEST, PENDING, RUNNING, Cell, write_json_atomic
 from test_experiments_grid import SAVE_EVERY, STEPS, grid_argv, main_captured
@@ -160,6 +161,7 @@ def _two_cells(dataset: Path, runs: Path, pretrained: Path) -> list[str]:
 
 
 CELLS = (("resnet18", "scratch"), ("resnet18", "frozen"))
+EXIT_GRACE_S = 3
 
 
 def _report_rows(runs: Path) -> list[dict]:
@@ -172,7 +174,6 @@ def _preempt(job_pid: int, cell: Cell) -> None:
     """Preempt a running cell's job as SLURM does: SIGUSR2 to the job, and its processes killed once it has
     requeued itself. The training processes, held after their first checkpoint, are also stopped (SIGSTOP) so
     that nothing of theirs runs while the signal is being handled."""
-    import psutil
 
     training = [p for child in psutil.Process(job_pid).children() for p in child.children(recursive=True)]
     for proc in training:
@@ -189,18 +190,19 @@ def _preempt(job_pid: int, cell: Cell) -> None:
 @pytest.fixture(scope="module")
 def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
     """The 2 cells as submitit-local jobs with --processes 2, the ResNet scratch cell preempted (SIGUSR2, as
-    SLURM signals a job) once its first checkpoint exists."""
+    SLURM signals a job) once its first checkpoint exists, the frozen cell's DDP run hanging at its exit (as
+    a gloo teardown now and then does) until the grid ends it."""
     root = tmp_path_factory.mktemp("grid_jobs")
     jobs_runs = root / "jobs"
     scratch, frozen = (Cell(jobs_runs, "lift", encoder, regime) for encoder, regime in CELLS)
     argv = _two_cells(real_lift_dataset, jobs_runs, pretrained_dirs["resnet18"])
     seen = {"both_running": False, "preempted_at": None}
     held = root / "held_at"  # the scratch cell's training stops at its first checkpoint until preempted
-    hold = hold_at_first_checkpoint_env(held, under=scratch.dir)
+    hold = train_hooks_env(hold=held, hold_under=scratch.dir, hang_at_exit_under=frozen.dir)
     with (root / "jobs.log").open("w") as log:
         proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv, "--launcher", "submitit-local",
-                                 "--processes", "2"], env=subprocess_env(**hold), stdout=log, stderr=subprocess.STDOUT,
-                                start_new_session=True)  # fmt: skip
+                                 "--processes", "2", "--train-exit-grace", str(EXIT_GRACE_S)], env=subprocess_env(**hold),
+                                stdout=log, stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
         try:
             deadline = time.monotonic() + 600
             while proc.poll() is None and time.monotonic() < deadline:
@@ -217,6 +219,8 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
                 proc.wait()
     seen["code"], seen["log"] = proc.returncode, (root / "jobs.log").read_text()
     seen["held_at"] = held.read_text() if held.is_file() else None
+    seen["left_running"] = [p.info["cmdline"] for p in psutil.process_iter(["cmdline"])
+                            if any(str(frozen.dir) in arg for arg in p.info["cmdline"] or ())]  # fmt: skip
     return jobs_runs, seen
 
 
@@ -246,6 +250,12 @@ def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, 
         assert state["num_processes"] == 2 and state["step"] == STEPS
         assert holder(cell.dir) is None
     assert "Effective batch size: 2 x 2 = 4" in (scratch.logs_dir / "train.log").read_text()
+    # The frozen cell's run did all its work and never exited: the grid ended it, and every process of it, and
+    # went on to evaluate.
+    frozen_log = (Cell(runs, "lift", "resnet18", "frozen").logs_dir / "train.log").read_text()
+    assert f"===== the command had done its work but was still running {EXIT_GRACE_S} s later: ended it" in frozen_log
+    assert "===== exit code 0" in frozen_log
+    assert seen["left_running"] == [], seen["left_running"]
     # Two DDP processes train the frozen cell as one would: the backbone is untouched, the EMA has moved.
     frozen = Cell(runs, "lift", "resnet18", "frozen")
     policy = DiffusionDinov3Policy.from_pretrained(frozen.checkpoints()[STEPS] / "pretrained_model")

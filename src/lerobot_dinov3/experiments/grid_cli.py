@@ -107,6 +107,15 @@ def add_arguments(parser) -> None:
         "the batch size is per process",
     )
     parser.add_argument(
+        "--train-exit-grace",
+        type=float,
+        default=120.0,
+        metavar="SECONDS",
+        help="end a training command still running this long after its final checkpoint is written and it has "
+        "logged the end of training (a DDP teardown that hangs would otherwise hold the cell, or a cluster job, "
+        "forever); default %(default)g",
+    )
+    parser.add_argument(
         "--dry-run",
         action="store_true",
         help="print the plan and the first commands (with --launcher slurm, the sbatch script); run nothing",

@@ -135,6 +135,8 @@ def make_plan(args) -> Plan:
         raise UserError("--out RUNS_DIR is required (or --status RUNS_DIR to see where a grid stands)")
     if args.processes < 1:
         raise UserError(f"--processes must be positive, got {args.processes}")
+    if not args.train_exit_grace >= 0:
+        raise UserError(f"--train-exit-grace must be 0 or more seconds, got {args.train_exit_grace}")
 
     tasks = _comma_list(args.tasks, list(study.TASKS), "task")
     encoders = _comma_list(args.encoders, study.ENCODERS, "encoder")

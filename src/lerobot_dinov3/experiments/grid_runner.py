@@ -7,9 +7,12 @@ cell's logs; a cell is only ever run by the holder of its lock (cell_lock.py).
 
 from __future__ import annotations
 
+import functools
+import json
 import os
 import re
 import shutil
+import threading
 import time
 from pathlib import Path
 
@@ -26,6 +29,7 @@ from lerobot_dinov3.experiments.cells import (
 from lerobot_dinov3.experiments.grid_plan import Plan, eval_command, train_command
 
 _STEP = re.compile(r"\bstep:(\d+)\b")
+_END_OF_TRAINING = "End of training"  # lerobot-train's last log line before the optional push and teardown
 BUSY = "busy"
 
 
@@ -138,13 +142,25 @@ def train_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[s
         progress.write(f"{cell.name}: resuming training from step {int(resume_from.name)}")
     cell.set_status(RUNNING, f"training to step {final}")
 
+    ended = threading.Event()
+
     def on_line(line: str) -> None:
         match = _STEP.search(line)
         if match:
             progress.note(f"{cell.name} train {match[1]}/{final}")
+        if _END_OF_TRAINING in line:
+            ended.set()
 
     progress.note(f"{cell.name} train")
-    code = run_logged(cmd, log, env, on_line)
+    nothing_left_but_exit = functools.cache(functools.partial(_nothing_left_but_exit, cell, final))
+    code = run_logged(
+        cmd,
+        log,
+        env,
+        on_line,
+        finished=lambda: ended.is_set() and nothing_left_but_exit(),
+        exit_grace_s=plan.args.train_exit_grace,
+    )
     if code != 0:
         problem = weights_failure(log_tail(log, 200).splitlines())
         if problem is not None:
@@ -154,6 +170,18 @@ def train_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[s
     if not checkpoints or max(checkpoints) < final:
         return FAILED, f"lerobot-train finished without a step-{final} checkpoint; see {log}"
     return "", ""
+
+
+def _nothing_left_but_exit(cell: Cell, final: int) -> bool:
+    """Asked once lerobot-train has logged the end of training: whether its final checkpoint is the published
+    one (`checkpoints/last`) and whole, and it is not set to push to the Hub (which it does after that line)."""
+    from lerobot_dinov3.experiments.checkpoint_check import checkpoint_problem
+
+    last = cell.train_dir / "checkpoints" / "last"
+    if not last.is_dir() or last.resolve().name != f"{final:06d}" or checkpoint_problem(last) is not None:
+        return False
+    config = json.loads((last / "pretrained_model" / "train_config.json").read_text())
+    return not (config.get("policy") or {}).get("push_to_hub", False)
 
 
 def eval_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[str, str]:
