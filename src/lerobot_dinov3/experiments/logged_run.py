@@ -63,11 +63,13 @@ def run_logged(
     log_path.parent.mkdir(parents=True, exist_ok=True)
     with log_path.open("a", encoding="utf-8") as log:
         write_lock = threading.Lock()
+        callback_errors: list[Exception] = []
 
         def write(text: str) -> None:
             with write_lock:
-                log.write(text)
-                log.flush()
+                if not log.closed:  # a reader left behind (below) may still get a line after we are done
+                    log.write(text)
+                    log.flush()
 
         write(f"\n===== {time.strftime('%Y-%m-%d %H:%M:%S')} $ {redact(shlex.join(cmd), secrets)}\n")
         proc = subprocess.Popen(
@@ -82,12 +84,16 @@ def run_logged(
         )
 
         def copy_lines() -> None:
+            # Never stops reading before the output ends: a child blocked on a full pipe would never exit.
             assert proc.stdout is not None
             for line in proc.stdout:
                 line = redact(line, secrets)
                 write(line)
-                if on_line is not None:
-                    on_line(line)
+                if on_line is not None and not callback_errors:
+                    try:
+                        on_line(line)
+                    except Exception as err:
+                        callback_errors.append(err)
 
         reader = threading.Thread(target=copy_lines, name="run_logged output", daemon=True)
         reader.start()
@@ -101,6 +107,8 @@ def run_logged(
         if reader.is_alive():
             write("===== the command exited but a process it started still holds its output open; not read further\n")
         write(f"===== exit code {code}\n")
+    if callback_errors:
+        raise callback_errors[0]
     return code
 
 
