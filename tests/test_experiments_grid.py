@@ -535,3 +535,28 @@ def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
     status, message = train_cell(SimpleNamespace(steps={"lift": STEPS}), cell, grid_runner.Progress(1, False), {})
     assert status == FAILED and "damaged_checkpoints" in message and "delete" in message
     assert (cell.train_dir / "damaged_checkpoints").is_dir()
+
+
+@pytest.mark.slow
+def test_a_training_run_is_ended_only_once_nothing_is_left_but_exiting(grid_runs, tmp_path):
+    """What `--train-exit-grace` waits for: the final checkpoint published and whole, and no push to the Hub or
+    Weights & Biases upload still to come after the end-of-training line."""
+    from lerobot_dinov3.experiments.grid_runner import _nothing_left_but_exit
+
+    _, finished, _ = grid_runs
+    cell = Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
+    shutil.copytree(finished.train_dir, cell.train_dir, symlinks=True)
+    assert _nothing_left_but_exit(cell, STEPS)
+    assert not _nothing_left_but_exit(cell, 2 * STEPS)  # not its final checkpoint yet
+    config_path = cell.train_dir / "checkpoints" / "last" / "pretrained_model" / "train_config.json"
+    original = json.loads(config_path.read_text())
+    for section, key in (("policy", "push_to_hub"), ("wandb", "enable")):
+        config = json.loads(json.dumps(original))
+        config[section][key] = True
+        config_path.write_text(json.dumps(config))
+        assert not _nothing_left_but_exit(cell, STEPS), (section, key)
+    config_path.write_text(json.dumps(original))
+    last = cell.train_dir / "checkpoints" / "last"
+    last.unlink()
+    last.symlink_to(f"{SAVE_EVERY:06d}")  # the final checkpoint is there but not yet published
+    assert not _nothing_left_but_exit(cell, STEPS)

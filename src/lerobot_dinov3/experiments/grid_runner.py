@@ -174,14 +174,16 @@ def train_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[s
 
 def _nothing_left_but_exit(cell: Cell, final: int) -> bool:
     """Asked once lerobot-train has logged the end of training: whether its final checkpoint is the published
-    one (`checkpoints/last`) and whole, and it is not set to push to the Hub (which it does after that line)."""
+    one (`checkpoints/last`) and whole, and nothing it is set to do after that line could take long: a push
+    to the Hub, or Weights & Biases uploading what is left of the run as the process exits."""
     from lerobot_dinov3.experiments.checkpoint_check import checkpoint_problem
 
     last = cell.train_dir / "checkpoints" / "last"
     if not last.is_dir() or last.resolve().name != f"{final:06d}" or checkpoint_problem(last) is not None:
         return False
     config = json.loads((last / "pretrained_model" / "train_config.json").read_text())
-    return not (config.get("policy") or {}).get("push_to_hub", False)
+    pushes = (config.get("policy") or {}).get("push_to_hub", False)
+    return not pushes and not (config.get("wandb") or {}).get("enable", False)
 
 
 def eval_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[str, str]:

@@ -11,8 +11,9 @@ propagates.
 
 A command can also be ended once it has done its work (`finished`): a DDP run can write its last
 checkpoint and then never return from its process-group teardown (`destroy_process_group` hangs are
-reported in pytorch/pytorch#75097), and a cluster job would then hold its nodes until its time limit. The lines are read on a thread so that a process that keeps the output pipe open after the command
-has exited (a leftover grandchild) cannot block the caller either.
+reported in pytorch/pytorch#75097), and a cluster job would then hold its nodes until its time limit.
+The lines are read on a thread, so a process that keeps the output pipe open after the command has
+exited (a leftover grandchild) cannot block the caller either.
 """
 
 from __future__ import annotations
@@ -134,8 +135,8 @@ def _wait(proc: subprocess.Popen, finished, exit_grace_s: float, write) -> int:
 
 
 def end_process_tree(proc: subprocess.Popen, timeout_s: float) -> None:
-    """SIGTERM to `proc` and all its descendants (accelerate launch's workers are not in a process group of
-    their own that could be signalled at once), SIGKILL to whatever is left after `timeout_s`."""
+    """SIGTERM to `proc` and all its descendants, SIGKILL to whatever is left after `timeout_s`. One by one:
+    they share our process group (see above), and accelerate launch's workers would outlive their launcher."""
     import psutil
 
     try:
