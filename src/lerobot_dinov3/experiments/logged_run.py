@@ -136,7 +136,7 @@ def _wait(proc: subprocess.Popen, finished, exit_grace_s: float, write) -> int:
 
 def end_process_tree(proc: subprocess.Popen, timeout_s: float) -> None:
     """SIGTERM to `proc` and all its descendants, SIGKILL to whatever is left after `timeout_s`. One by one:
-    they share our process group (see above), and accelerate launch's workers would outlive their launcher."""
+    they share our process group (see above), and a launcher killed outright leaves its workers running."""
     import psutil
 
     try:
