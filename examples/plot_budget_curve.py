@@ -27,7 +27,7 @@ def main(csv_path: Path, png_path: Path) -> None:
     recipes: dict[str, list[dict]] = {}
     for row in rows:
         recipes.setdefault(row["recipe"], []).append(row)
-    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    fig, ax = plt.subplots(figsize=(7.5, 6.5))
     for recipe, points in recipes.items():
         points.sort(key=lambda r: float(r["train_minutes"]))
         hours = [float(r["train_minutes"]) / 60 for r in points]
@@ -44,10 +44,11 @@ def main(csv_path: Path, png_path: Path) -> None:
     ax.set_ylabel("test success (50 episodes, 95% Wilson)")
     ax.set_ylim(0, 1.05)
     ax.set_title("Lift from scratch: success against training compute")
-    ax.legend(fontsize=8, loc="lower right")
+    # Below the axes: with a dozen recipes, a legend inside covers points.
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(png_path, dpi=120)
+    fig.savefig(png_path, dpi=120, bbox_inches="tight")
     print(f"wrote {png_path}")
 
 
