@@ -174,7 +174,6 @@ def _preempt(job_pid: int, cell: Cell) -> None:
     """Preempt a running cell's job as SLURM does: SIGUSR2 to the job, and its processes killed once it has
     requeued itself. The training processes, held after their first checkpoint, are also stopped (SIGSTOP) so
     that nothing of theirs runs while the signal is being handled."""
-
     training = [p for child in psutil.Process(job_pid).children() for p in child.children(recursive=True)]
     for proc in training:
         proc.send_signal(signal.SIGSTOP)
@@ -250,14 +249,14 @@ def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, 
         assert state["num_processes"] == 2 and state["step"] == STEPS
         assert holder(cell.dir) is None
     assert "Effective batch size: 2 x 2 = 4" in (scratch.logs_dir / "train.log").read_text()
+    frozen = Cell(runs, "lift", "resnet18", "frozen")
     # The frozen cell's run did all its work and never exited: the grid ended it, and every process of it, and
     # went on to evaluate.
-    frozen_log = (Cell(runs, "lift", "resnet18", "frozen").logs_dir / "train.log").read_text()
+    frozen_log = (frozen.logs_dir / "train.log").read_text()
     assert f"===== the command had done its work but was still running {EXIT_GRACE_S} s later: ended it" in frozen_log
     assert "===== exit code 0" in frozen_log
     assert seen["left_running"] == [], seen["left_running"]
     # Two DDP processes train the frozen cell as one would: the backbone is untouched, the EMA has moved.
-    frozen = Cell(runs, "lift", "resnet18", "frozen")
     policy = DiffusionDinov3Policy.from_pretrained(frozen.checkpoints()[STEPS] / "pretrained_model")
     assert int(policy.ema.step) == STEPS
     reference = pretrained_reference("resnet18", "frozen", pretrained_dirs)
