@@ -9,7 +9,7 @@ first; a failure names the internal and the module of ours that relies on it.
 | LeRobot `DiffusionModel.compute_loss` calls `self._prepare_global_conditioning(batch)` once and draws noise per row of `batch["action"]` | policy/modeling_diffusion_dinov3.py (`noise_draws_per_observation`) | K draws repeat the actions, not the observations |
 | LeRobot `DiffusionPolicy.__init__` skipped (`PreTrainedPolicy.__init__`), `_queues` set by hand | policy/modeling_diffusion_dinov3.py | as above, one level up |
 | `nn.Module._modules["diffusion"]` swapped for the EMA copy at inference | policy/modeling_diffusion_dinov3.py | LeRobot's inference path reads `self.diffusion` |
-| LeRobot `policies.pretrained._build_card_context(cfg, dataset_meta, input_features, output_features)` | policy/model_card.py | LeRobot's card fields without its huggingface.co-only validation call |
+| LeRobot `policies.pretrained._build_card_context(cfg, dataset_meta, input_features, output_features)` | policy/model_card.py | LeRobot's card fields without its validation call, which only works against the public Hub |
 | transformers `PretrainedConfig._attn_implementation` | policy/vision_encoders.py, policy/pretrained_encoders.py | switch the ViT's attention kernel after loading |
 | torch `torch.cpu._is_amx_tile_supported`, `_is_avx512_bf16_supported` | policy/precision.py | whether oneDNN has native bf16 |
 | torch `torch._inductor.config.freezing` | policy/compiled_modules.py | fold a frozen backbone's weights into its compiled graph |

@@ -114,14 +114,14 @@ def run_logged(
 
 
 def _wait(proc: subprocess.Popen, finished, exit_grace_s: float, write) -> int:
+    if finished is None:
+        return proc.wait()
     finished_at = None
     while True:
         try:
             return proc.wait(timeout=POLL_S)
         except subprocess.TimeoutExpired:
             pass
-        if finished is None:
-            continue
         if finished_at is None:
             if finished():
                 finished_at = time.monotonic()
