@@ -19,8 +19,9 @@
 # 80 px, 5x5 patches, the policy's default, whose fp32 step costs 1.2-1.5x as much),
 # LR (5e-4), WARMUP (100), LR_SCHEDULE (constant_with_warmup; any diffusers schedule name, e.g. cosine),
 # NOISE_DRAWS (2: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
-# only), SAVE_EVERY, EXTRA_TRAIN_ARGS (more lerobot-train flags, space-separated, e.g. for an ablation:
-# EXTRA_TRAIN_ARGS="--policy.normalization=min_max" or "--policy.dinov3_crop_fit=truncate"; use its own OUT_DIR).
+# only), SAVE_EVERY (a divisor of EVAL_EVERY, at most STEPS/4), EXTRA_TRAIN_ARGS (more lerobot-train flags,
+# space-separated, e.g. for an ablation: EXTRA_TRAIN_ARGS="--policy.normalization=min_max" or
+# "--policy.dinov3_crop_fit=truncate"; use its own OUT_DIR).
 # Re-evaluate the checkpoint on other seeds with plain lerobot-eval (docs/results/README.md).
 set -euo pipefail
 
@@ -50,7 +51,14 @@ LR_SCHEDULE=${LR_SCHEDULE:-constant_with_warmup}
 NOISE_DRAWS=${NOISE_DRAWS:-2}
 EPISODES=${EPISODES:-50}
 EVAL_EVERY=${EVAL_EVERY:-$STEPS}
-SAVE_EVERY=${SAVE_EVERY:-$(( EVAL_EVERY < STEPS / 4 ? EVAL_EVERY : STEPS / 4 ))}
+if [ -z "${SAVE_EVERY:-}" ]; then
+  # The grid evaluates saved checkpoints only, so SAVE_EVERY must divide EVAL_EVERY; the largest divisor that
+  # is at most a quarter of the run leaves a checkpoint to resume from at least every quarter.
+  SAVE_EVERY=$EVAL_EVERY
+  for (( n = 2; SAVE_EVERY > STEPS / 4 && n <= EVAL_EVERY; n++ )); do
+    if (( EVAL_EVERY % n == 0 && EVAL_EVERY / n <= STEPS / 4 )); then SAVE_EVERY=$(( EVAL_EVERY / n )); fi
+  done
+fi
 
 EXTRA=()
 if [ "$ENCODER" = dinov3_vits16 ] && [ -n "${DINOV3_INPUT-64}" ]; then
