@@ -18,6 +18,8 @@
 # DINOV3_INPUT (64: the ViT takes the whole 76 px crop resized to 64 px, 4x4 patches; empty: resized up to
 # 80 px, 5x5 patches, the policy's default, whose fp32 step costs 1.2-1.5x as much),
 # LR (5e-4), WARMUP (100), LR_SCHEDULE (constant_with_warmup; any diffusers schedule name, e.g. cosine),
+# LR_DECAY_STEPS (0; N > 0: the rate, constant until then, decays to zero along a cosine over the run's last N
+# steps; on a finished constant run re-run with more STEPS, the extension is where it decays),
 # NOISE_DRAWS (2: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
 # only), SAVE_EVERY (a divisor of EVAL_EVERY, at most STEPS/4), EXTRA_TRAIN_ARGS (more lerobot-train flags,
 # space-separated, e.g. for an ablation: EXTRA_TRAIN_ARGS="--policy.normalization=min_max" or
@@ -48,6 +50,7 @@ BATCH=${BATCH:-32}
 LR=${LR:-5e-4}
 WARMUP=${WARMUP:-100}
 LR_SCHEDULE=${LR_SCHEDULE:-constant_with_warmup}
+LR_DECAY_STEPS=${LR_DECAY_STEPS:-0}
 NOISE_DRAWS=${NOISE_DRAWS:-2}
 EPISODES=${EPISODES:-50}
 EVAL_EVERY=${EVAL_EVERY:-$STEPS}
@@ -64,6 +67,7 @@ EXTRA=()
 if [ "$ENCODER" = dinov3_vits16 ] && [ -n "${DINOV3_INPUT-64}" ]; then
   EXTRA+=("--train-arg=--policy.encoder_input_size=${DINOV3_INPUT-64}")
 fi
+if [ "$LR_DECAY_STEPS" != 0 ]; then EXTRA+=("--train-arg=--policy.scheduler_decay_steps=$LR_DECAY_STEPS"); fi
 for flag in ${EXTRA_TRAIN_ARGS:-}; do EXTRA+=("--train-arg=$flag"); done
 HERE=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${VIRTUAL_ENV:-$HERE/.venv}/bin

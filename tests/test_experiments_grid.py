@@ -80,7 +80,7 @@ def test_commands_follow_the_protocol(tmp_path, lift_dataset):
     resume = grid_plan.train_command(plan, cell, ckpt)
     assert resume[1:3] == ["--resume=true", f"--config_path={ckpt}/pretrained_model/train_config.json"]
     assert "--steps=6" in resume and f"--dataset.root={lift_dataset}" in resume
-    assert not any(a.startswith("--policy.") for a in resume)  # the checkpoint's own policy config
+    assert not any(a.startswith(("--policy.", "--scheduler.")) for a in resume)  # the checkpoint's own config
     test = grid_plan.eval_command(plan, cell, ckpt, "test", cell.eval_dir("test", 2))
     assert "--seed=100000" in test and "--eval.n_episodes=3" in test
     assert not any(a.startswith("--env.init_states_path") for a in test)
@@ -89,6 +89,22 @@ def test_commands_follow_the_protocol(tmp_path, lift_dataset):
     assert "--seed=0" in train_rows and f"--env.init_states_path={lift_dataset}" in train_rows
     assert "--eval.n_episodes=2" in train_rows  # 2 stored initial states
     assert f"--policy.path={ckpt}/pretrained_model" in train_rows and "--env.task=lift" in train_rows
+
+
+def test_a_decaying_tail_asked_for_on_resume_becomes_the_schedule(tmp_path, lift_dataset):
+    """A resume keeps the checkpoint's schedule, so the tail is passed as the schedule itself (how a finished
+    constant cell extended to more steps anneals over its last N; tests/test_lr_schedule.py loads it)."""
+    plan = plan_for(tmp_path, lift_dataset, "--encoders", "resnet18", "--regimes", "scratch", "--steps", "12",
+                    "--train-arg=--policy.scheduler_warmup_steps=3", "--train-arg=--policy.scheduler_decay_steps=4")  # fmt: skip
+    cell = plan.cells[0]
+    resume = grid_plan.train_command(plan, cell, cell.train_dir / "checkpoints" / "000008")
+    for flag in ("--policy.scheduler_decay_steps=4", "--scheduler.type=warmup_stable_decay",
+                 "--scheduler.num_decay_steps=4", "--scheduler.num_warmup_steps=3", "--steps=12"):  # fmt: skip
+        assert flag in resume, resume
+    fresh = grid_plan.train_command(plan, cell, None)
+    assert "--policy.scheduler_decay_steps=4" in fresh and not any(a.startswith("--scheduler.") for a in fresh)
+    with pytest.raises(UserError, match="expects a number of steps, got 'half'"):
+        grid_plan.decay_tail_on_resume(["--policy.scheduler_decay_steps=half"])
 
 
 def test_pusht_commands(tmp_path):
@@ -228,6 +244,9 @@ def grid_argv(dataset: Path, runs: Path) -> list[str]:
         "--eval-episodes", "2", "--batch-size", "2", "--device", "cpu", "--eval-batch-size", "1",
         "--train-arg=--num_workers=0", "--train-arg=--log_freq=1", "--train-arg=--policy.down_dims=[16,32,64]",
         "--train-arg=--policy.use_separate_rgb_encoder_per_camera=false",
+        # constant after 2 warm-up steps, annealed over the last 4: the resume must keep the tail
+        "--train-arg=--policy.scheduler_name=constant_with_warmup", "--train-arg=--policy.scheduler_warmup_steps=2",
+        "--train-arg=--policy.scheduler_decay_steps=4",
         "--eval-arg=--env.episode_length=8", "--eval-arg=--policy.num_inference_steps=4",
     ]  # fmt: skip
 
@@ -322,6 +341,15 @@ def test_killed_training_resumes_from_its_checkpoint(grid_runs):
     assert "--resume=true" in resumed and f"checkpoints/{SAVE_EVERY:06d}/pretrained_model/train_config.json" in resumed
     steps_after = [int(s) for s in re.findall(r"\bstep:(\d+)\b", resumed)]
     assert steps_after and min(steps_after) == SAVE_EVERY + 1 and max(steps_after) == STEPS  # continues, not restarts
+
+    def rates(text: str) -> dict[int, float]:  # the last logged rate of each step
+        return {int(step): float(lr) for step, lr in re.findall(r"\bstep:(\d+)\b.*?\blr:(\S+)", text)}
+
+    # The warm-up, the peak held to step 4, then the cosine tail from the resumed checkpoint down to zero.
+    peak = rates(first)[SAVE_EVERY]
+    assert rates(first)[1] == pytest.approx(peak / 2, rel=0.05), first[-3000:]
+    tail = [rates(resumed)[step] for step in range(SAVE_EVERY + 1, STEPS + 1)]
+    assert tail == pytest.approx([peak * f for f in (0.854, 0.5, 0.146, 0.0)], rel=0.05, abs=1e-12), tail
     assert sorted(cell.checkpoints()) == [4, 8]
 
 
@@ -459,7 +487,8 @@ def test_a_finished_cell_asked_for_more_steps_trains_on(tmp_path, lift_dataset, 
     plan = plan_of(8)
     cell = plan.cells[0]
     last = fake_checkpoint(cell, 4)
-    (last / "pretrained_model" / "train_config.json").write_text(json.dumps({"policy": {"scheduler_name": "cosine"}}))
+    saved = {"scheduler": {"type": "diffuser", "name": "cosine", "num_warmup_steps": 500}}
+    (last / "pretrained_model" / "train_config.json").write_text(json.dumps(saved))
     cell.mark_done(steps=4, eval_steps=[4])
 
     assert grid_runner.run_cell(plan, cell, progress, {}) == DONE

@@ -235,14 +235,18 @@ def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]
     if resume_from is not None:
         # Everything else (policy, batch, extra flags) comes back from the checkpoint's own config; paths
         # are passed again in case RUNS_DIR or the dataset moved since, and the budget in case it grew.
-        return cmd + [
-            "--resume=true",
-            f"--config_path={resume_from / 'pretrained_model' / 'train_config.json'}",
-            f"--output_dir={cell.train_dir}",
-            f"--dataset.root={ds.root}",
-            f"--steps={plan.steps[cell.task]}",
-            f"--save_freq={plan.save_every[cell.task]}",
-        ]
+        return (
+            cmd
+            + [
+                "--resume=true",
+                f"--config_path={resume_from / 'pretrained_model' / 'train_config.json'}",
+                f"--output_dir={cell.train_dir}",
+                f"--dataset.root={ds.root}",
+                f"--steps={plan.steps[cell.task]}",
+                f"--save_freq={plan.save_every[cell.task]}",
+            ]
+            + decay_tail_on_resume(plan.args.train_arg)
+        )
     cmd += [
         f"--config_path={plan.config_dir / study.config_name(cell.task, cell.encoder, cell.regime)}",
         f"--dataset.root={ds.root}",
@@ -260,6 +264,34 @@ def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]
     if plan.args.device:
         cmd.append(f"--policy.device={plan.args.device}")
     return cmd + list(plan.args.train_arg)
+
+
+def asked_decay_steps(train_args: list[str]) -> int:
+    """The decaying tail the grid's train args ask for (`--train-arg=--policy.scheduler_decay_steps=N`), 0 if none."""
+    asked = [arg.split("=", 1)[1] for arg in train_args if arg.startswith("--policy.scheduler_decay_steps=")]
+    if not asked:
+        return 0
+    if not asked[-1].isdigit():
+        raise UserError(f"--train-arg=--policy.scheduler_decay_steps expects a number of steps, got {asked[-1]!r}")
+    return int(asked[-1])
+
+
+def decay_tail_on_resume(train_args: list[str]) -> list[str]:
+    """A resume keeps the checkpoint's schedule, so a decaying tail asked for now is passed to lerobot-train as
+    the schedule itself: that is how a finished `constant_with_warmup` cell, extended to more steps, anneals
+    over its last N (see policy/lr_schedule.py). Without the flag a resume changes nothing."""
+    decay = asked_decay_steps(train_args)
+    if not decay:
+        return []
+    args = [
+        f"--policy.scheduler_decay_steps={decay}",
+        "--scheduler.type=warmup_stable_decay",
+        f"--scheduler.num_decay_steps={decay}",
+    ]
+    warmup = [arg.split("=", 1)[1] for arg in train_args if arg.startswith("--policy.scheduler_warmup_steps=")]
+    if warmup:
+        args.append(f"--scheduler.num_warmup_steps={warmup[-1]}")
+    return args
 
 
 def eval_command(plan: Plan, cell: Cell, checkpoint: Path, split: str, out: Path) -> list[str]:

@@ -26,7 +26,7 @@ from lerobot_dinov3.experiments.cells import (
     read_manifest,
     write_json_atomic,
 )
-from lerobot_dinov3.experiments.grid_plan import Plan, eval_command, train_command
+from lerobot_dinov3.experiments.grid_plan import Plan, asked_decay_steps, eval_command, train_command
 
 _STEP = re.compile(r"\bstep:(\d+)\b")
 _END_OF_TRAINING = "End of training"  # lerobot-train's last log line before the optional push and teardown
@@ -269,17 +269,23 @@ def _extend_finished_cell(plan: Plan, cell: Cell, progress: Progress) -> bool:
             f"resumed, it follows the {asked}-step schedule from step {done_steps}, so the rate "
             "jumps there (constant_with_warmup does not)"
         )
+    tail = asked_decay_steps(plan.args.train_arg)
+    if tail:
+        progress.write(f"{cell.name}: the learning rate decays to zero over steps {max(0, asked - tail)}-{asked}")
     cell.reopen(message)
     return True
 
 
 def _scheduler_name(cell: Cell) -> str | None:
-    import json
-
+    """The learning-rate schedule the cell's last checkpoint trained with: a diffusers schedule's name, or the
+    type of any other (e.g. warmup_stable_decay)."""
     checkpoints = cell.checkpoints()
     config = checkpoints[max(checkpoints)] / "pretrained_model" / "train_config.json" if checkpoints else None
     try:
-        return json.loads(config.read_text())["policy"]["scheduler_name"] if config else None
+        scheduler = json.loads(config.read_text())["scheduler"] if config else None
+        if scheduler is None:
+            return None
+        return scheduler["name"] if scheduler["type"] == "diffuser" else scheduler["type"]
     except (OSError, ValueError, KeyError, TypeError):
         return None
 

@@ -3,8 +3,8 @@
 Defaults are the DINOv3-Diffusion-Policy study's appendix configuration (Diffusion Policy's CNN recipe with
 the small U-Net), not LeRobot's diffusion defaults. Every parent field keeps its meaning and CLI flag;
 the new fields are `vision_encoder`, `encoder_regime`, `pretrained_encoder`, `encoder_lr_scale`,
-`finetune_last_n_blocks`, `encoder_input_size`, `dinov3_pooling` and the EMA settings, and `compile_model`
-also compiles the camera backbones.
+`finetune_last_n_blocks`, `encoder_input_size`, `dinov3_pooling`, `scheduler_decay_steps` and the EMA settings,
+and `compile_model` also compiles the camera backbones.
 
 This module is imported at the start of every LeRobot script, so it must stay free of torch-heavy imports.
 """
@@ -24,6 +24,7 @@ from lerobot_dinov3.policy.encoder_choices import (
     VISION_ENCODERS,
     default_pretrained_encoder,
 )
+from lerobot_dinov3.policy.lr_schedule import WarmupStableDecaySchedulerConfig
 from lerobot_dinov3.policy.normalization import identity_dims_from_names
 from lerobot_dinov3.policy.precision import PRECISIONS, choose_precision
 
@@ -122,6 +123,10 @@ class DiffusionDinov3Config(DiffusionConfig):
             extra draws cost only the U-Net: for ResNet-18 scratch at batch 32 the U-Net's forward+backward is
             a small share of the step (benchmarks/noise_draws.py times both). 1 is Diffusion Policy's estimator;
             more draws estimate the same loss with less variance. Inference is unchanged.
+        scheduler_decay_steps: with `scheduler_name=constant_with_warmup`, the last this many steps of the run
+            bring the rate down to zero along a cosine (warmup-stable-decay, policy/lr_schedule.py); 0 (default)
+            keeps it constant to the end. The decay is placed by the run's `--steps`, so extending a finished
+            run restarts at the peak rate.
         use_ema: keep an exponential moving average of the weights (Diffusion Policy's schedule); the EMA weights
             are the ones used for inference in eval mode, evaluated by lerobot-eval and saved with the policy.
     """
@@ -162,6 +167,8 @@ class DiffusionDinov3Config(DiffusionConfig):
     identity_normalized_dims: dict[str, list[int]] | None = None
 
     noise_draws_per_observation: int = 1
+
+    scheduler_decay_steps: int = 0
 
     use_ema: bool = True
     ema_power: float = 0.75
@@ -213,6 +220,14 @@ class DiffusionDinov3Config(DiffusionConfig):
             )
         if self.noise_draws_per_observation < 1:
             raise _invalid(f"noise_draws_per_observation must be >= 1, got {self.noise_draws_per_observation}.")
+        if self.scheduler_decay_steps < 0:
+            raise _invalid(f"scheduler_decay_steps must be >= 0, got {self.scheduler_decay_steps}.")
+        if self.scheduler_decay_steps and self.scheduler_name != "constant_with_warmup":
+            raise _invalid(
+                f"scheduler_decay_steps adds a decaying tail to the constant_with_warmup schedule, but "
+                f"scheduler_name={self.scheduler_name!r} has its own shape; pass "
+                "--policy.scheduler_name=constant_with_warmup or leave scheduler_decay_steps at 0."
+            )
         if self.frozen_cache_crops < 1:
             raise _invalid(f"frozen_cache_crops must be >= 1, got {self.frozen_cache_crops}.")
         if not 0.0 <= self.ema_min_decay <= self.ema_max_decay <= 1.0:
@@ -239,6 +254,13 @@ class DiffusionDinov3Config(DiffusionConfig):
             eps=self.optimizer_eps,
             weight_decay=self.optimizer_weight_decay,
         )
+
+    def get_scheduler_preset(self):
+        if self.scheduler_decay_steps:
+            return WarmupStableDecaySchedulerConfig(
+                num_warmup_steps=self.scheduler_warmup_steps, num_decay_steps=self.scheduler_decay_steps
+            )
+        return super().get_scheduler_preset()
 
     def validate_features(self) -> None:
         if self.crop_shape is not None and self.resize_shape is None:
