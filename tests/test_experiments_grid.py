@@ -237,17 +237,17 @@ def test_a_command_is_not_waited_for_past_its_exit_or_its_work(tmp_path, monkeyp
 STEPS, SAVE_EVERY = 8, 4
 
 
-def grid_argv(dataset: Path, runs: Path) -> list[str]:
+def grid_argv(dataset: Path, runs: Path, decay_tail: bool = True) -> list[str]:
+    """The grid's arguments: constant rate after 2 warm-up steps, annealed over the last 4 with `decay_tail`."""
+    tail = ["--train-arg=--policy.scheduler_decay_steps=4"] if decay_tail else []
     return [
         "grid", "--tasks", "lift", "--encoders", "resnet18", "--regimes", "scratch", "--dataset", f"lift={dataset}",
         "--out", str(runs), "--steps", str(STEPS), "--save-every", str(SAVE_EVERY), "--eval-every", str(STEPS),
         "--eval-episodes", "2", "--batch-size", "2", "--device", "cpu", "--eval-batch-size", "1",
         "--train-arg=--num_workers=0", "--train-arg=--log_freq=1", "--train-arg=--policy.down_dims=[16,32,64]",
         "--train-arg=--policy.use_separate_rgb_encoder_per_camera=false",
-        # constant after 2 warm-up steps, annealed over the last 4: the resume must keep the tail
         "--train-arg=--policy.scheduler_name=constant_with_warmup", "--train-arg=--policy.scheduler_warmup_steps=2",
-        "--train-arg=--policy.scheduler_decay_steps=4",
-        "--eval-arg=--env.episode_length=8", "--eval-arg=--policy.num_inference_steps=4",
+        "--eval-arg=--env.episode_length=8", "--eval-arg=--policy.num_inference_steps=4", *tail,
     ]  # fmt: skip
 
 
@@ -290,6 +290,9 @@ def grid_runs(tmp_path_factory, real_lift_dataset):
     runs = tmp_path_factory.mktemp("grid_e2e") / "runs"
     cell = Cell(runs, "lift", "resnet18", "scratch")
     argv = grid_argv(real_lift_dataset, runs)
+    # The first run trains at the constant rate; every later one asks for the tail, as when a finished constant
+    # cell is branched into it: the resumed steps anneal only if the grid passes the tail as the schedule.
+    constant_argv = grid_argv(real_lift_dataset, runs, decay_tail=False)
     rng = random.Random(0)
     eval_log = cell.logs_dir / f"eval_test_step_{STEPS:06d}.log"
     train_log = cell.logs_dir / "train.log"
@@ -298,7 +301,7 @@ def grid_runs(tmp_path_factory, real_lift_dataset):
     # 1: as soon as lerobot-train is held at its first checkpoint, complete (mid-training; held there until killed)
     held = runs.parent / "held_at"
     hold = train_hooks_env(hold=held)
-    logs["kills"].append(_kill_when(argv, runs.parent / "run1.log", held.is_file, 0.0, **hold))
+    logs["kills"].append(_kill_when(constant_argv, runs.parent / "run1.log", held.is_file, 0.0, **hold))
     logs["killed_at"] = sorted(cell.checkpoints())
     logs["held_at"] = held.read_text() if held.is_file() else None
     logs["run1"] = (runs.parent / "run1.log").read_text()
@@ -345,7 +348,8 @@ def test_killed_training_resumes_from_its_checkpoint(grid_runs):
     def rates(text: str) -> dict[int, float]:  # the last logged rate of each step
         return {int(step): float(lr) for step, lr in re.findall(r"\bstep:(\d+)\b.*?\blr:(\S+)", text)}
 
-    # The warm-up, the peak held to step 4, then the cosine tail from the resumed checkpoint down to zero.
+    # The warm-up and the peak held to step 4 (the constant first run), then, resumed from its checkpoint, the
+    # cosine tail down to zero.
     peak = rates(first)[SAVE_EVERY]
     assert rates(first)[1] == pytest.approx(peak / 2, rel=0.05), first[-3000:]
     tail = [rates(resumed)[step] for step in range(SAVE_EVERY + 1, STEPS + 1)]
