@@ -234,7 +234,8 @@ def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]
     cmd = launcher_prefix(plan)
     if resume_from is not None:
         # Everything else (policy, batch, extra flags) comes back from the checkpoint's own config; paths
-        # are passed again in case RUNS_DIR or the dataset moved since, and the budget in case it grew.
+        # are passed again in case RUNS_DIR or the dataset moved since, the budget in case it grew, and a
+        # decaying tail in case one is asked for now.
         return (
             cmd
             + [
