@@ -29,7 +29,9 @@ def main(csv_path: Path, png_path: Path) -> None:
         recipes.setdefault(row["recipe"], []).append(row)
     fig, ax = plt.subplots(figsize=(7.5, 6.5))
     # More recipes than the default cycle's 10 colours: one colour and marker each, so no two lines look alike.
-    colours, markers = plt.get_cmap("tab20").colors, "osD^v<>Ph*X"
+    # tab20 lists its colours in dark/light pairs: the first 10 recipes take the dark ones, the next 10 the light.
+    palette, markers = plt.get_cmap("tab20").colors, "osD^v<>Ph*X"
+    colours = palette[0::2] + palette[1::2]
     for i, (recipe, points) in enumerate(recipes.items()):
         points.sort(key=lambda r: float(r["train_minutes"]))
         hours = [float(r["train_minutes"]) / 60 for r in points]
@@ -37,7 +39,7 @@ def main(csv_path: Path, png_path: Path) -> None:
         bounds = [wilson_interval(int(r["successes"]), int(r["episodes"])) for r in points]
         errors = [[rate - low for rate, (low, _) in zip(rates, bounds, strict=True)],
                   [high - rate for rate, (_, high) in zip(rates, bounds, strict=True)]]  # fmt: skip
-        ax.errorbar(hours, rates, yerr=errors, marker=markers[i % len(markers)], color=colours[2 * i % 20 + i // 10 % 2],
+        ax.errorbar(hours, rates, yerr=errors, marker=markers[i % len(markers)], color=colours[i % len(colours)],
                     capsize=3, label=recipe)  # fmt: skip
         for h, rate, r in zip(hours, rates, points, strict=True):
             ax.annotate(f"{r['steps']} steps", (h, rate), textcoords="offset points", xytext=(5, -12), fontsize=7)

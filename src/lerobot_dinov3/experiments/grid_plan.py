@@ -267,14 +267,20 @@ def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]
     return cmd + list(plan.args.train_arg)
 
 
+def _last_train_arg(train_args: list[str], flag: str) -> str | None:
+    """The value the last `--train-arg={flag}=VALUE` gives, as lerobot-train would read it; None if absent."""
+    values = [arg.split("=", 1)[1] for arg in train_args if arg.startswith(f"{flag}=")]
+    return values[-1] if values else None
+
+
 def asked_decay_steps(train_args: list[str]) -> int:
     """The decaying tail the grid's train args ask for (`--train-arg=--policy.scheduler_decay_steps=N`), 0 if none."""
-    asked = [arg.split("=", 1)[1] for arg in train_args if arg.startswith("--policy.scheduler_decay_steps=")]
-    if not asked:
+    asked = _last_train_arg(train_args, "--policy.scheduler_decay_steps")
+    if asked is None:
         return 0
-    if not asked[-1].isdigit():
-        raise UserError(f"--train-arg=--policy.scheduler_decay_steps expects a number of steps, got {asked[-1]!r}")
-    return int(asked[-1])
+    if not asked.isdigit():
+        raise UserError(f"--train-arg=--policy.scheduler_decay_steps expects a number of steps, got {asked!r}")
+    return int(asked)
 
 
 def decay_tail_on_resume(train_args: list[str]) -> list[str]:
@@ -289,9 +295,9 @@ def decay_tail_on_resume(train_args: list[str]) -> list[str]:
         "--scheduler.type=warmup_stable_decay",
         f"--scheduler.num_decay_steps={decay}",
     ]
-    warmup = [arg.split("=", 1)[1] for arg in train_args if arg.startswith("--policy.scheduler_warmup_steps=")]
-    if warmup:
-        args.append(f"--scheduler.num_warmup_steps={warmup[-1]}")
+    warmup = _last_train_arg(train_args, "--policy.scheduler_warmup_steps")
+    if warmup is not None:  # else the checkpoint's own warm-up length carries over
+        args.append(f"--scheduler.num_warmup_steps={warmup}")
     return args
 
 
