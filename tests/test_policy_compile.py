@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import uuid
+
 import pytest
 import torch
 
@@ -129,3 +131,38 @@ def test_compiled_frozen_backbone_folds_its_weights_into_the_graph(pretrained_di
     torch.testing.assert_close(compiled_before, plain_before, rtol=tolerance, atol=tolerance)
     assert (plain_after - plain_before).abs().max() > 0.5
     torch.testing.assert_close(compiled_after, compiled_before)
+
+
+def test_compile_caches_are_keyed_by_the_vector_isa_and_thread_count(pretrained_dirs, monkeypatch):
+    """torch's on-disk graph cache does not key a CPU graph by the vector ISA its kernels were generated for
+    (nor by the thread count): an AVX-512 graph was served under ATEN_CPU_CAPABILITY=avx2 and crashed its
+    process. Compiling a policy puts both into the key: a graph cached under one ISA is not reused under
+    another, and is reused under the same one."""
+    import torch.compiler.config
+    from torch._dynamo.utils import counters
+
+    from lerobot_dinov3.policy import compiled_modules
+
+    monkeypatch.setattr(torch.compiler.config, "cache_key_tag", "users-own-tag")  # restored after the test
+    _policy(pretrained_dirs, compile_model=True, compile_mode="default")
+    assert torch.compiler.config.cache_key_tag == (
+        f"users-own-tag|lerobot_dinov3:isa={compiled_modules.vector_isa()},threads={torch.get_num_threads()}"
+    )
+    # The ISA is the one inductor generates for, which ATEN_CPU_CAPABILITY lowers.
+    native = compiled_modules.vector_isa()
+    monkeypatch.setenv("ATEN_CPU_CAPABILITY", "default")
+    assert compiled_modules.vector_isa() != native or native == "INVALID_VEC_ISA"
+    monkeypatch.delenv("ATEN_CPU_CAPABILITY")
+
+    def compile_once() -> dict:
+        torch._dynamo.reset()
+        counters.clear()
+        torch.compile(lambda x: (x * 3).cos() + 1)(torch.ones(3))
+        return dict(counters["inductor"])
+
+    compile_once()  # cached under this machine's tag, if it was not already
+    assert compile_once() == {"fxgraph_cache_hit": 1}
+    monkeypatch.setattr(compiled_modules, "vector_isa", lambda: f"another-isa-{uuid.uuid4().hex}")
+    compiled_modules.tag_compile_caches()
+    assert compile_once() == {"fxgraph_cache_miss": 1}
+    torch._dynamo.reset()

@@ -17,15 +17,25 @@ That is only right because those weights never change after
 the first call: a frozen backbone always runs without gradients and is never optimised or averaged.
 Finetuned and scratch backbones and the U-Net change every step (and the EMA copy between evaluations),
 so they are compiled without it.
+
+Compiled graphs are cached on disk across processes, and torch (2.11) keys a CPU graph by neither the
+vector instruction set its kernels were generated for nor the thread count they were specialised to. A
+graph cached under one is then served under the other: with `ATEN_CPU_CAPABILITY=avx2` on an AVX-512
+machine (this project's stand-in for an AVX2-only CPU, `precision.py`) the AVX-512 graph ran its kernels
+built for AVX2 and crashed the process (SIGBUS); a cache shared by unlike cluster nodes would do the same.
+`tag_compile_caches` therefore adds both to torch's cache key (`torch.compiler.config.cache_key_tag`).
 """
 
 from __future__ import annotations
 
 from torch import nn
 
+_TAG_PREFIX = "lerobot_dinov3:"
+
 
 def compile_diffusion_modules(model: nn.Module, mode: str | None) -> None:
     """Compile `model`'s U-Net and camera backbones (a `DiffusionDinov3Model`) in place."""
+    tag_compile_caches()
     model.unet.compile(mode=mode)
     for encoder in model.camera_encoders():
         encoder.features.pretrained_module.compile(mode=mode)
@@ -42,3 +52,26 @@ def frozen_weights_compilation():
     import torch._inductor.config
 
     return torch._inductor.config.patch(freezing=True)
+
+
+def vector_isa() -> str:
+    """The vector instruction set inductor generates CPU kernels for here (it honours ATEN_CPU_CAPABILITY)."""
+    from torch._inductor.cpu_vec_isa import pick_vec_isa
+
+    return str(pick_vec_isa()).replace(" ", "+")
+
+
+def tag_compile_caches() -> str:
+    """Add this process's vector ISA and thread count to torch.compile's cache key; returns the whole tag.
+
+    A tag of the user's own (TORCH_COMPILE_CACHE_KEY_TAG) is kept; an earlier one of ours is replaced, so
+    that compiling again after `torch.set_num_threads` keys the new graphs by the new count.
+    """
+    import torch.compiler.config
+
+    ours = f"{_TAG_PREFIX}isa={vector_isa()},threads={torch.get_num_threads()}"
+    kept = [
+        part for part in torch.compiler.config.cache_key_tag.split("|") if part and not part.startswith(_TAG_PREFIX)
+    ]
+    torch.compiler.config.cache_key_tag = "|".join([*kept, ours])
+    return torch.compiler.config.cache_key_tag
