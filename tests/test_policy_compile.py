@@ -150,9 +150,10 @@ def test_compile_caches_are_keyed_by_the_vector_isa_and_thread_count(pretrained_
     )
     # The ISA is the one inductor generates for, which ATEN_CPU_CAPABILITY lowers.
     native = compiled_modules.vector_isa()
-    monkeypatch.setenv("ATEN_CPU_CAPABILITY", "default")
-    assert compiled_modules.vector_isa() != native or native == "INVALID_VEC_ISA"
-    monkeypatch.delenv("ATEN_CPU_CAPABILITY")
+    with monkeypatch.context() as env:  # whatever the variable was (a capped run sets it) is back after this
+        env.setenv("ATEN_CPU_CAPABILITY", "default")
+        lowered = compiled_modules.vector_isa()
+    assert lowered != native or native == "INVALID_VEC_ISA"
 
     def compile_once() -> dict:
         torch._dynamo.reset()
