@@ -25,7 +25,7 @@ import time
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from lerobot_dinov3.policy.compiled_modules import frozen_weights_compilation
+from lerobot_dinov3.policy.compiled_modules import frozen_weights_compilation, tag_compile_caches
 from train_step import features, machine
 
 IMAGES, SIDE = 256, 76
@@ -94,6 +94,7 @@ def main() -> None:
         variants = {"eager": module}
         if args.compile or args.frozen_compile:  # as compile_model=true compiles it: the backbone, in place
             variants["compiled"] = copy.deepcopy(module)
+            tag_compile_caches()
             variants["compiled"].pretrained_module.compile()
         for precision in ("fp32", "bf16"):
             for nhwc in layouts:
