@@ -79,6 +79,8 @@ def main() -> None:
 
     # Each precision x layout x pass is a new graph; past dynamo's default limit (8) it would run eager.
     torch._dynamo.config.recompile_limit = 64
+    if args.compile or args.frozen_compile:
+        tag_compile_caches()  # as compile_model=true does: cached graphs keyed by this CPU's vector ISA
     torch.manual_seed(0)
     print("machine:", machine())
     peak = {"fp32": matmul_peak(torch.float32, args.repeats), "bf16": matmul_peak(torch.bfloat16, args.repeats)}
@@ -94,7 +96,6 @@ def main() -> None:
         variants = {"eager": module}
         if args.compile or args.frozen_compile:  # as compile_model=true compiles it: the backbone, in place
             variants["compiled"] = copy.deepcopy(module)
-            tag_compile_caches()
             variants["compiled"].pretrained_module.compile()
         for precision in ("fp32", "bf16"):
             for nhwc in layouts:

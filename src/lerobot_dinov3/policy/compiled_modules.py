@@ -21,8 +21,9 @@ so they are compiled without it.
 Compiled graphs are cached on disk across processes, and torch (2.11) keys a CPU graph by neither the
 vector instruction set its kernels were generated for nor the thread count they were specialised to. A
 graph cached under one is then served under the other: with `ATEN_CPU_CAPABILITY=avx2` on an AVX-512
-machine (this project's stand-in for an AVX2-only CPU, `precision.py`) the AVX-512 graph ran its kernels
-built for AVX2 and crashed the process (SIGBUS); a cache shared by unlike cluster nodes would do the same.
+machine (this project's stand-in for an AVX2-only CPU, `precision.py`) the graphs cached without the cap
+were served under it and crashed the process (SIGBUS); a cache shared by unlike cluster nodes is exposed
+the same way.
 `tag_compile_caches` therefore adds both to torch's cache key (`torch.compiler.config.cache_key_tag`).
 """
 
@@ -61,8 +62,8 @@ def vector_isa() -> str:
     return str(pick_vec_isa()).replace(" ", "+")
 
 
-def tag_compile_caches() -> str:
-    """Add this process's vector ISA and thread count to torch.compile's cache key; returns the whole tag.
+def tag_compile_caches() -> None:
+    """Add this process's vector ISA and thread count to torch.compile's cache key.
 
     A tag of the user's own (TORCH_COMPILE_CACHE_KEY_TAG) is kept; an earlier one of ours is replaced, so
     that compiling again after `torch.set_num_threads` keys the new graphs by the new count.
@@ -74,4 +75,3 @@ def tag_compile_caches() -> str:
         part for part in torch.compiler.config.cache_key_tag.split("|") if part and not part.startswith(_TAG_PREFIX)
     ]
     torch.compiler.config.cache_key_tag = "|".join([*kept, ours])
-    return torch.compiler.config.cache_key_tag
