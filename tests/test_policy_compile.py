@@ -13,9 +13,10 @@ pytestmark = pytest.mark.slow
 
 
 def _policy(pretrained_dirs, encoder_regime: str = "finetune", **overrides):
-    """A tiny DINOv3 policy (2-level U-Net, 2 DDIM steps) with seeded heads: equal weights every call."""
+    """A tiny DINOv3 policy (2 DDIM steps) with seeded heads: equal weights every call. One U-Net level: each
+    channel width adds its own C++ kernels, which a cold inductor cache (a new machine) compiles one by one."""
     torch.manual_seed(0)
-    return pretrained_policy("dinov3_vits16", encoder_regime, pretrained_dirs, down_dims=(16, 32),
+    return pretrained_policy("dinov3_vits16", encoder_regime, pretrained_dirs, down_dims=(16,),
                              diffusion_step_embed_dim=16, noise_scheduler_type="DDIM", num_train_timesteps=20,
                              num_inference_steps=2, **overrides)  # fmt: skip
 
