@@ -6,8 +6,11 @@ directory and loaded back through the same `from_pretrained` path a Hub id takes
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import subprocess
+import tempfile
 import time
 from pathlib import Path
 
@@ -17,6 +20,13 @@ import pytest
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+# The Hub and datasets caches of this process and every script it starts live in a directory of its own,
+# removed at exit: the tests neither read the user's cache (real DINOv3 weights cached there would load
+# where a test expects the offline failure) nor leave downloads and parquet caches in it. Set here, before
+# anything imports huggingface_hub or datasets, which read it once at import.
+_HF_HOME = tempfile.mkdtemp(prefix="lerobot_dinov3_tests_hf_")
+os.environ["HF_HOME"] = _HF_HOME
+atexit.register(shutil.rmtree, _HF_HOME, ignore_errors=True)
 # Under `make test`'s parallel workers, each process (and every console script it starts) gets its share of
 # the cores: two torch processes each running a thread per core on 2 cores spin against each other and
 # can slow a 2-step training from seconds to many minutes.
@@ -42,8 +52,6 @@ def lerobot_script(name: str) -> str:
     """Path of a real console script (lerobot-train, lerobot-eval, accelerate) in this venv."""
     path = BIN / name
     if not path.exists():
-        import shutil
-
         found = shutil.which(name)
         assert found, f"console script {name} not found"
         return found
