@@ -169,14 +169,16 @@ def test_pusht_layout_and_stored_state_reproduces_images(generated):
 
 @pytest.mark.slow
 def test_end_to_end_generate_convert_load_train(generated, tmp_path):
-    """generate -> lerobot-dinov3 convert -> LeRobotDataset -> lerobot-train diffusion_dinov3 (2 steps)."""
+    """generate -> lerobot-dinov3 convert -> LeRobotDataset -> lerobot-train diffusion_dinov3 (2 steps). The
+    conversion runs in this process (the console script's `main`; test_fault_injection.py starts it as a
+    process): an interpreter start-up is most of a tiny conversion's time."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+    from lerobot_dinov3.cli import main
+
     root = tmp_path / "lift_ds"
-    convert = [lerobot_script("lerobot-dinov3"), "convert", "robomimic", str(generated["lift"]), "--root", str(root),
-               "--repo-id", "local/lift_scripted", "--no-progress"]  # fmt: skip
-    result = subprocess.run(convert, capture_output=True, text=True, env=subprocess_env(), timeout=240)
-    assert result.returncode == 0, result.stderr[-3000:]
+    assert main(["convert", "robomimic", str(generated["lift"]), "--root", str(root), "--repo-id",
+                 "local/lift_scripted", "--no-progress"]) == 0  # fmt: skip
 
     dataset = LeRobotDataset("local/lift_scripted", root=root)
     assert dataset.num_episodes == 2

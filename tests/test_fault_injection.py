@@ -1,6 +1,7 @@
 """SIGKILL at random moments, repeatedly, then the same command again: the converter and the demo generator
 never leave anything that a later run or `lerobot-train` would take for a finished output, clear what the
-killed runs left, and the run that is let finish produces the whole output. (The grid under repeated kills
+killed runs left, and the run that is let finish produces the whole output. The killed runs are processes;
+the one let finish runs the same `main` in this process (an interpreter start-up is most of its time). (The grid under repeated kills
 is in test_experiments_grid.py.)
 
 A SIGKILL runs no cleanup: what stays behind is the hidden `.NAME.partial-*` build directory, whose
@@ -23,6 +24,7 @@ import pytest
 
 from conftest import subprocess_env
 from dataset_sources import robomimic_demo, write_robomimic
+from lerobot_dinov3.cli import main
 
 KILLS = 3
 
@@ -80,9 +82,7 @@ def test_the_converter_survives_repeated_kills(tmp_path):
     assert killed == KILLS
     assert _builds(root), "expected the killed runs' build directories"  # what SIGKILL leaves, under hidden names
 
-    result = subprocess.run([sys.executable, "-m", "lerobot_dinov3.cli", *argv], env=subprocess_env(),
-                            capture_output=True, text=True, timeout=300)  # fmt: skip
-    assert result.returncode == 0, result.stderr[-3000:]
+    assert main(argv) == 0
     assert not _builds(root), "the finished run must clear the killed runs' leftovers"
     dataset = LeRobotDataset("local/lift", root=root)
     assert dataset.meta.total_episodes == len(lengths) and dataset.meta.total_frames == sum(lengths)
@@ -101,9 +101,7 @@ def test_the_generator_survives_repeated_kills(tmp_path):
     print(f"generator: {killed} of {KILLS} runs killed mid-build")
     assert killed == KILLS
 
-    result = subprocess.run([sys.executable, "-m", "lerobot_dinov3.cli", *argv], env=subprocess_env(),
-                            capture_output=True, text=True, timeout=300)  # fmt: skip
-    assert result.returncode == 0, result.stderr[-3000:]
+    assert main(argv) == 0
     assert not _builds(out)
     group = zarr.open_group(str(out), mode="r")
     ends = group["meta/episode_ends"][()]
