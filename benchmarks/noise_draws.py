@@ -48,7 +48,7 @@ def main() -> None:
     from lerobot_dinov3.policy.precision import choose_precision
 
     train_step.BATCH = args.batch
-    auto_bf16 = choose_precision("auto", "cpu", "scratch").use_amp
+    auto_bf16 = choose_precision("auto", "cpu").use_amp
     precisions = [auto_bf16] + ([False] if auto_bf16 else [])
     torch.manual_seed(0)
     print("machine:", machine())

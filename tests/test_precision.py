@@ -12,6 +12,7 @@ from policy_helpers import make_config
 
 AVX2_ONLY = CpuBf16(capability="AVX2", amx=False, avx512_bf16=False, onednn_cap=None)
 AMX = CpuBf16(capability="AVX512", amx=True, avx512_bf16=True, onednn_cap=None)
+AVX512_BF16 = CpuBf16(capability="AVX512", amx=False, avx512_bf16=True, onednn_cap=None)  # e.g. AMD Zen 4
 
 
 @pytest.fixture
@@ -28,9 +29,12 @@ def cpu(monkeypatch):
 @pytest.mark.parametrize(
     ("info", "regime", "expected"),
     [(AVX2_ONLY, "scratch", False), (AVX2_ONLY, "finetune", False), (AVX2_ONLY, "frozen", False),
-     (AMX, "scratch", True), (AMX, "finetune", True), (AMX, "frozen", False)],
+     (AMX, "scratch", True), (AMX, "finetune", True), (AMX, "frozen", True),
+     (AVX512_BF16, "scratch", True), (AVX512_BF16, "frozen", True)],
 )  # fmt: skip
 def test_auto_uses_bf16_only_where_native_and_faster(cpu, info, regime, expected):
+    """Every regime alike: frozen's cached-feature step is no slower under bf16 and the epoch that fills its
+    feature cache is faster (benchmarks/README.md)."""
     cpu(info)
     config = make_config(vision_encoder="resnet18", encoder_regime=regime)
     assert config.precision == "auto" and config.use_amp is expected
@@ -50,7 +54,7 @@ def test_explicit_choices_win_and_forced_bf16_on_emulating_hardware_warns_once(c
     assert make_config(precision="fp32").use_amp is False
     with caplog.at_level(logging.INFO, logger="lerobot_dinov3"):
         for _ in range(3):
-            choice = choose_precision("bf16", "cpu", "scratch")
+            choice = choose_precision("bf16", "cpu")
             assert choice.use_amp and choice.emulated_bf16
             report_precision(choice)
     warnings = [r for r in caplog.records if r.levelno == logging.WARNING]

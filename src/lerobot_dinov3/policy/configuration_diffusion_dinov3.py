@@ -189,7 +189,7 @@ class DiffusionDinov3Config(DiffusionConfig):
         _check_choice("precision", self.precision, PRECISIONS)
         _check_choice("normalization", self.normalization, NORMALIZATIONS)
         # LeRobot's scripts read `use_amp`; it is decided again on every load, for the machine it runs on.
-        self.use_amp = choose_precision(self.precision, self.device, self.encoder_regime).use_amp
+        self.use_amp = choose_precision(self.precision, self.device).use_amp
         if self.pretrained_backbone_weights is not None:
             raise _invalid(
                 "pretrained_backbone_weights is LeRobot's torchvision download and is not used by diffusion_dinov3; "

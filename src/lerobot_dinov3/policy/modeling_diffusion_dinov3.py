@@ -118,7 +118,7 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
         `config.pretrained_path` is set (lerobot-eval, --policy.path, --resume) the checkpoint provides them."""
         PreTrainedPolicy.__init__(self, config)
         config.validate_features()
-        report_precision(choose_precision(config.precision, config.device, config.encoder_regime))
+        report_precision(choose_precision(config.precision, config.device))
         self.config = config
         self._queues = None
         if load_encoder_weights is None:

@@ -7,8 +7,9 @@ emulates bf16, and emulated it is not a little slower than fp32 but an order of 
 
 `precision=auto` (the default) therefore means:
 - CUDA with bf16 support: bf16 autocast;
-- a CPU with native bf16: bf16 autocast, except for the `frozen` regime, whose step (the U-Net and the
-  heads on cached features) measured no faster under bf16 than in fp32;
+- a CPU with native bf16: bf16 autocast, in every regime (`frozen` too: its cached-feature step measured
+  the same in both precisions, and the first epoch, which runs the backbone on every image to fill the
+  feature cache, takes about two thirds of its fp32 time under bf16);
 - anything else: fp32.
 `precision=bf16` forces autocast (with a one-time warning where bf16 is emulated) and `precision=fp32`
 turns it off. The outcome is written to LeRobot's own `use_amp` flag, which is what lerobot-train
@@ -134,8 +135,8 @@ class PrecisionChoice:
     emulated_bf16: bool  # bf16 forced where the hardware emulates it
 
 
-def choose_precision(precision: str, device: str, encoder_regime: str) -> PrecisionChoice:
-    """What `precision` means on `device` for a policy trained in `encoder_regime`."""
+def choose_precision(precision: str, device: str) -> PrecisionChoice:
+    """What `precision` means on `device`."""
     native, hardware = bf16_is_native(device)
     if precision == "bf16":
         use_amp, reason = True, "requested (--policy.precision=bf16)"
@@ -143,8 +144,6 @@ def choose_precision(precision: str, device: str, encoder_regime: str) -> Precis
         use_amp, reason = False, "requested (--policy.precision=fp32)"
     elif not native:
         use_amp, reason = False, "auto: no native bf16"
-    elif torch.device(device).type == "cpu" and encoder_regime == "frozen":
-        use_amp, reason = False, "auto: the frozen regime's step is no faster under bf16 on a CPU"
     else:
         use_amp, reason = True, "auto: native bf16"
     return PrecisionChoice(precision, device, use_amp, hardware, reason, emulated_bf16=use_amp and not native)
