@@ -1,8 +1,8 @@
 """SIGKILL at random moments, repeatedly, then the same command again: the converter and the demo generator
 never leave anything that a later run or `lerobot-train` would take for a finished output, clear what the
 killed runs left, and the run that is let finish produces the whole output. The killed runs are processes;
-the one let finish runs the same `main` in this process (an interpreter start-up is most of its time). (The grid under repeated kills
-is in test_experiments_grid.py.)
+the one let finish runs the same `main` in this process (an interpreter start-up is most of its time).
+(The grid under repeated kills is in test_experiments_grid.py.)
 
 A SIGKILL runs no cleanup: what stays behind is the hidden `.NAME.partial-*` build directory, whose
 builder's lock the kernel released (atomic_output.py).

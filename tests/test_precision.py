@@ -33,8 +33,8 @@ def cpu(monkeypatch):
      (AVX512_BF16, "scratch", True), (AVX512_BF16, "frozen", True)],
 )  # fmt: skip
 def test_auto_uses_bf16_only_where_native_and_faster(cpu, info, regime, expected):
-    """Every regime alike: frozen's cached-feature step is no slower under bf16 and the epoch that fills its
-    feature cache is faster (benchmarks/README.md)."""
+    """Every regime alike: frozen's step on cached features shows no consistent difference between the
+    precisions, and the epoch that fills its feature cache is faster under bf16 (benchmarks/README.md)."""
     cpu(info)
     config = make_config(vision_encoder="resnet18", encoder_regime=regime)
     assert config.precision == "auto" and config.use_amp is expected

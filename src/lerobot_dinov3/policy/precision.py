@@ -7,8 +7,8 @@ emulates bf16, and emulated it is not a little slower than fp32 but an order of 
 
 `precision=auto` (the default) therefore means:
 - CUDA with bf16 support: bf16 autocast;
-- a CPU with native bf16: bf16 autocast, in every regime (`frozen` too: its cached-feature step measured
-  the same in both precisions, and the first epoch, which runs the backbone on every image to fill the
+- a CPU with native bf16: bf16 autocast, in every regime (`frozen` too: its step on cached features showed
+  no consistent difference between the two, and the first epoch, which runs the backbone on every image to fill the
   feature cache, takes about two thirds of its fp32 time under bf16);
 - anything else: fp32.
 `precision=bf16` forces autocast (with a one-time warning where bf16 is emulated) and `precision=fp32`
