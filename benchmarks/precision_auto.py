@@ -33,6 +33,7 @@ from pathlib import Path
 import torch
 
 from encoder_flops import matmul_peak
+from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
 from train_loop import train
 from train_step import machine, save_random_pretrained
 
@@ -79,8 +80,6 @@ def main() -> None:
     precisions = {k: v for k, v in PRECISIONS.items() if not (args.skip_bf16 and k == "bf16")}
     info = json.loads((args.dataset / "meta" / "info.json").read_text())
     # LeRobot's episode-aware sampler leaves out each episode's last frames (the policy's drop_n_last_frames).
-    from lerobot_dinov3.policy.configuration_diffusion_dinov3 import DiffusionDinov3Config
-
     sampled = info["total_frames"] - DiffusionDinov3Config.drop_n_last_frames * info["total_episodes"]
     epoch = -(-sampled // args.batch_size)  # steps per epoch, a short last batch included
     with tempfile.TemporaryDirectory() as tmp:
