@@ -25,10 +25,25 @@ DEMO_ARGS ?=
 
 venv: $(STAMP)
 
+# uv installs the venv: it resolves to the same packages as pip and installs them in under a minute where pip
+# takes minutes, most of its time spent unpacking and byte-compiling one file after another. It compiles the
+# bytecode at install, as pip does: where PYTHONDONTWRITEBYTECODE is set nothing else would, and every
+# console script would compile LeRobot's whole import tree again at each start. uv is itself installed from
+# PyPI into the venv. It does not read pip.conf: behind a package mirror set UV_DEFAULT_INDEX, or install
+# with pip alone (INSTALLER=pip).
+INSTALLER ?= uv
+
 $(STAMP): pyproject.toml
 	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+ifeq ($(INSTALLER),uv)
+	$(VENV)/bin/python -m pip install -q 'uv>=0.5'
+	$(VENV)/bin/uv pip install -q --python $(VENV)/bin/python --compile-bytecode -e '.[test]'
+else ifeq ($(INSTALLER),pip)
 	$(VENV)/bin/python -m pip install -q --upgrade pip
 	$(VENV)/bin/python -m pip install -q -e '.[test]'
+else
+	$(error INSTALLER must be uv or pip, not '$(INSTALLER)')
+endif
 	@touch $@
 
 test: $(STAMP)
