@@ -7,12 +7,16 @@ settings for both policies (the study's down_dims 128/256/512), robomimic shapes
     .venv/bin/python benchmarks/inference.py [--repeats 20] [--compile]
 
 `--compile` adds both DDIM-10 cases with `compile_model=true` (the EMA copy's U-Net and backbones
-compiled; the two warm-up rounds pay the compile), to show what torch.compile does at batch 1.
+compiled; the two warm-up rounds pay the compile), to show what torch.compile does at batch 1. `--bf16` adds
+both DDIM-10 cases under bf16 autocast, which is how lerobot-eval runs a policy whose `precision=auto` chose
+bf16 (LeRobot's `use_amp`: `torch.autocast` on the policy's device); the other cases are fp32, as
+`predict_action_chunk` is outside lerobot-eval.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import time
 
@@ -45,18 +49,20 @@ def ours(encoder: str, **overrides):
     return DiffusionDinov3Policy(DiffusionDinov3Config(input_features=inputs, output_features=outputs, **settings))
 
 
-def chunk_latency(policy, obs) -> float:
+def chunk_latency(policy, obs, bf16: bool = False) -> float:
     policy.reset()
     start = time.perf_counter()
-    actions = policy.predict_action_chunk(obs)
+    with torch.autocast("cpu", dtype=torch.bfloat16) if bf16 else contextlib.nullcontext():
+        actions = policy.predict_action_chunk(obs)
     elapsed = time.perf_counter() - start
     assert actions.shape == (1, 8, 10) and torch.isfinite(actions).all()
     return elapsed
 
 
-def interleaved_latencies(cases: dict, repeats: int) -> dict[str, list[float]]:
+def interleaved_latencies(cases: dict, repeats: int, bf16_cases: frozenset = frozenset()) -> dict[str, list[float]]:
     """Each round times one chunk of every case in turn (after 2 warm-up rounds), so the machine's drift
-    hits all cases alike and the ratios hold even when absolute times wander."""
+    hits all cases alike and the ratios hold even when absolute times wander. The cases named in
+    `bf16_cases` run under bf16 autocast."""
     obs = observation()
     times: dict[str, list[float]] = {name: [] for name in cases}
     for policy in cases.values():
@@ -64,7 +70,7 @@ def interleaved_latencies(cases: dict, repeats: int) -> dict[str, list[float]]:
     with torch.inference_mode():
         for round_ in range(repeats + 2):
             for name, policy in cases.items():
-                elapsed = chunk_latency(policy, obs)
+                elapsed = chunk_latency(policy, obs, bf16=name in bf16_cases)
                 if round_ >= 2:
                     times[name].append(elapsed)
     return times
@@ -93,6 +99,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=20)
     parser.add_argument("--compile", action="store_true", help="add compile_model=true DDIM-10 cases")
+    parser.add_argument("--bf16", action="store_true", help="add DDIM-10 cases under bf16 autocast, as lerobot-eval")
     args = parser.parse_args()
     torch.manual_seed(0)
     print("machine:", machine())
@@ -108,7 +115,14 @@ def main() -> None:
             cases[f"ours {label}, DDIM-10, compile_model"] = ours(
                 encoder, noise_scheduler_type="DDIM", num_inference_steps=10, compile_model=True
             )
-    results = {name: statistics.median(t) for name, t in interleaved_latencies(cases, args.repeats).items()}
+    bf16_cases = set()
+    if args.bf16:
+        for label, encoder in (("ResNet-18", "resnet18"), ("DINOv3 ViT-S/16", "dinov3_vits16")):
+            name = f"ours {label}, DDIM-10, bf16 autocast"
+            cases[name] = ours(encoder, noise_scheduler_type="DDIM", num_inference_steps=10)
+            bf16_cases.add(name)
+    latencies = interleaved_latencies(cases, args.repeats, frozenset(bf16_cases))
+    results = {name: statistics.median(t) for name, t in latencies.items()}
     reference = results["builtin diffusion ResNet-18, DDPM-100 (its default)"]
     print(f"\nmedian latency of one 8-action chunk at batch 1 ({args.repeats} interleaved rounds)")
     for name, seconds in results.items():
