@@ -48,6 +48,30 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: item.path not in slow_files)
 
 
+def _scheduling_policy() -> tuple[int, int] | None:
+    if not hasattr(os, "sched_getscheduler"):
+        return None
+    return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+
+
+# This process's scheduling policy as it started, before any test or fixture ran.
+START_POLICY = _scheduling_policy()
+
+
+@pytest.fixture(autouse=True)
+def _keeps_the_scheduling_policy():
+    """After every test (and the fixtures it set up) this process still has the scheduling policy it
+    started with. LeRobot's AV1 encoder raises the thread that encodes to real-time priority (SCHED_FIFO 99)
+    when run as root, and every process this worker starts afterwards would inherit it: a training run's
+    busy-waiting launcher at that priority starved the processes it waited for, and a test file stalled
+    for good on one core."""
+    yield
+    now = _scheduling_policy()
+    if now != START_POLICY:  # put back, so that only the test that changed it fails
+        os.sched_setscheduler(0, START_POLICY[0], os.sched_param(START_POLICY[1]))
+    assert now == START_POLICY, f"this process's scheduling policy is {now}, not {START_POLICY} as it started"
+
+
 def lerobot_script(name: str) -> str:
     """Path of a real console script (lerobot-train, lerobot-eval, accelerate) in this venv."""
     path = BIN / name

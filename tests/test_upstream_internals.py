@@ -25,12 +25,18 @@ first; a failure names the internal and the module of ours that relies on it.
 | torch `torch._inductor.config.patch(freezing=True)` as a context manager | policy/compiled_modules.py | freezing only around a frozen backbone's calls |
 | gym-pusht `PushTEnv._setup()`, `_get_coverage()`, `_get_info()["n_contacts"]`, `_block_shapes`, `get_keypoints`, `dt`, `control_hz`, `k_p`, `k_v` | envs/pusht_env.py, experts/pusht_expert.py, experts/pusht_rollout.py | coverage, the zarr's keypoints and contacts, a private pymunk world with the env's own physics |
 | stdlib `multiprocessing.spawn` prepares a child from `sys.modules["__main__"]` | experts/parallel.py | workers start without re-importing the parent's main script |
+| LeRobot's video encoding (`encode_video_frames`, SVT-AV1 by default) leaves the thread that encoded at SCHED_FIFO when run as root | datasets/writer.py (`scheduling_policy_kept`) | the converter gives its thread back its policy, or every process it starts afterwards inherits real-time priority |
 | submitit `SlurmExecutor._convert_parameters` / `_internal_update_parameters` / `_make_submission_file_text` / `_submitit_command_str` / `affinity` | experiments/grid_jobs.py | print the sbatch script without a cluster (`grid --dry-run`) |
 """
 
 from __future__ import annotations
 
 import inspect
+import os
+import subprocess
+import sys
+
+import pytest
 
 
 def test_lerobot_diffusion_model_internals():
@@ -179,3 +185,21 @@ def test_submitit_script_internals():
     assert isinstance(submitit.SlurmExecutor._submitit_command_str, property)
     assert list(inspect.signature(submitit.SlurmExecutor._make_submission_file_text).parameters) == [
         "self", "command", "uid"]  # fmt: skip
+
+
+@pytest.mark.skipif(
+    not hasattr(os, "geteuid") or os.geteuid() != 0,
+    reason="only root may take real-time priority: the encoder leaves a non-root thread's policy alone",
+)
+def test_lerobot_video_encoding_raises_the_thread_to_real_time(tmp_path):
+    """In a process of its own, so that this one keeps its policy."""
+    code = (
+        "import os, sys, pathlib, numpy as np, PIL.Image; from lerobot.datasets.video_utils import encode_video_frames; "
+        "d = pathlib.Path(sys.argv[1]); "
+        "[PIL.Image.fromarray(np.full((32, 32, 3), 40 * i, np.uint8)).save(d / f'frame-{i:06d}.png') for i in range(3)]; "
+        "before = os.sched_getscheduler(0); encode_video_frames(d, d / 'out.mp4', fps=10); "
+        "print(before, os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)"
+    )
+    out = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.split()[-3:] == [str(os.SCHED_OTHER), str(os.SCHED_FIFO), "99"], out.stdout

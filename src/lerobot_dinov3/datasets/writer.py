@@ -11,7 +11,9 @@ Besides LeRobot's own files, the dataset root gets:
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +46,26 @@ def storage_features(features: dict[str, dict], use_videos: bool) -> dict[str, d
     if use_videos:
         return features
     return {k: ({**v, "dtype": "image"} if v["dtype"] == "video" else v) for k, v in features.items()}
+
+
+@contextlib.contextmanager
+def scheduling_policy_kept():
+    """Give the calling thread back its scheduling policy when the block ends. SVT-AV1, the encoder behind
+    LeRobot's AV1 videos, raises the thread that opens an encoder to real-time priority (SCHED_FIFO 99)
+    wherever it may, i.e. when run as root, and leaves it there. The converter encodes in its calling
+    thread, so without this the rest of the conversion, and every process that thread starts afterwards
+    (they inherit the policy: a test worker's training runs, a script's next stages), would run ahead of
+    everything else on the machine, and a child that busy-waits at that priority starves the very
+    processes it waits for."""
+    if not hasattr(os, "sched_getscheduler"):  # not Linux
+        yield
+        return
+    policy, priority = os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+    try:
+        yield
+    finally:
+        if (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) != (policy, priority):
+            os.sched_setscheduler(0, policy, os.sched_param(priority))
 
 
 def write_dataset(
@@ -82,7 +104,8 @@ def write_dataset(
                 # Cameras are encoded in this process: LeRobot's parallel encoding forks a process pool from
                 # this multi-threaded one (torch, tqdm and PyAV threads), and a forked child can deadlock on a
                 # lock another thread held at the fork, hanging the conversion for good.
-                dataset.save_episode(parallel_encoding=False)
+                with scheduling_policy_kept():
+                    dataset.save_episode(parallel_encoding=False)
                 init_states[f"episode_{episode.index}"] = episode.init_state
                 if episode.model_file:
                     model_dir.mkdir(parents=True, exist_ok=True)
@@ -92,7 +115,8 @@ def write_dataset(
         finally:
             bar.close()
             # finalize() also stops LeRobot's writer threads, which must not outlive a failed build.
-            dataset.finalize()
+            with scheduling_policy_kept():
+                dataset.finalize()
 
         meta = build / "meta"
         np.savez(meta / "init_states.npz", **init_states)
