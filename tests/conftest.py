@@ -62,9 +62,10 @@ START_POLICY = _scheduling_policy()
 def _keeps_the_scheduling_policy():
     """After every test (and the fixtures it set up) this process still has the scheduling policy it
     started with. LeRobot's AV1 encoder raises the thread that encodes to real-time priority (SCHED_FIFO 99)
-    when run as root, and every process this worker starts afterwards would inherit it: a training run's
-    busy-waiting launcher at that priority starved the processes it waited for, and a test file stalled
-    for good on one core."""
+    when run as root (test_upstream_internals.py), and every process this worker starts afterwards would
+    inherit it: a training run's busy-waiting launcher at that priority starved the processes it waited
+    for, and a test file stalled for good on one core. This is also what tests the converter's fix
+    (datasets/writer.py): run as root, every test that converts to video in this process fails without it."""
     yield
     now = _scheduling_policy()
     if now != START_POLICY:  # put back, so that only the test that changed it fails

@@ -10,13 +10,11 @@ decoded frame must be closer to its own source frame than to its neighbours (cat
 from __future__ import annotations
 
 import json
-import os
 
 import h5py
 import numpy as np
 import pytest
 
-from conftest import START_POLICY
 from dataset_sources import pusht_arrays, robomimic_demo, write_pusht, write_robomimic
 from lerobot_dinov3 import features as layout
 from lerobot_dinov3.cli import main
@@ -209,19 +207,9 @@ def test_cli_help_lists_convert(capsys):
 def test_conversion_never_forks_this_process(robomimic_file, tmp_path):
     """Two cameras, so LeRobot would encode them in a forked process pool; a child forked from this
     multi-threaded process can deadlock for good. The converter encodes them in this process instead."""
+    import os
+
     forks = []
     os.register_at_fork(before=lambda: forks.append(os.getpid()))
     convert("robomimic", robomimic_file, tmp_path / "robomimic", "--video")
     assert forks == [], "the conversion forked this process"
-
-
-@pytest.mark.skipif(
-    not hasattr(os, "geteuid") or os.geteuid() != 0,
-    reason="only root may take real-time priority: the encoder leaves a non-root thread's policy alone",
-)
-def test_conversion_leaves_the_thread_its_scheduling_policy(pusht_file, tmp_path):
-    """The AV1 encoder raises the thread that encodes to SCHED_FIFO 99 as root (test_upstream_internals.py);
-    the converter's thread, which may go on to start training runs, comes back from a conversion with the
-    policy it had (this process's, as it started: the conversions before this test ran in it too)."""
-    convert("pusht", pusht_file, tmp_path / "pusht", "--video")
-    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == START_POLICY
