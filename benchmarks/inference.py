@@ -19,6 +19,7 @@ import argparse
 import contextlib
 import statistics
 import time
+from collections.abc import Collection
 
 import torch
 
@@ -59,7 +60,7 @@ def chunk_latency(policy, obs, bf16: bool = False) -> float:
     return elapsed
 
 
-def interleaved_latencies(cases: dict, repeats: int, bf16_cases: frozenset = frozenset()) -> dict[str, list[float]]:
+def interleaved_latencies(cases: dict, repeats: int, bf16_cases: Collection[str] = ()) -> dict[str, list[float]]:
     """Each round times one chunk of every case in turn (after 2 warm-up rounds), so the machine's drift
     hits all cases alike and the ratios hold even when absolute times wander. The cases named in
     `bf16_cases` run under bf16 autocast."""
@@ -121,7 +122,7 @@ def main() -> None:
             name = f"ours {label}, DDIM-10, bf16 autocast"
             cases[name] = ours(encoder, noise_scheduler_type="DDIM", num_inference_steps=10)
             bf16_cases.add(name)
-    latencies = interleaved_latencies(cases, args.repeats, frozenset(bf16_cases))
+    latencies = interleaved_latencies(cases, args.repeats, bf16_cases)
     results = {name: statistics.median(t) for name, t in latencies.items()}
     reference = results["builtin diffusion ResNet-18, DDPM-100 (its default)"]
     print(f"\nmedian latency of one 8-action chunk at batch 1 ({args.repeats} interleaved rounds)")

@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lerobot_dinov3.datasets.writer import thread_scheduling_policy
+
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
@@ -48,14 +50,8 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: item.path not in slow_files)
 
 
-def _scheduling_policy() -> tuple[int, int] | None:
-    if not hasattr(os, "sched_getscheduler"):
-        return None
-    return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
-
-
 # This process's scheduling policy as it started, before any test or fixture ran.
-START_POLICY = _scheduling_policy()
+START_POLICY = thread_scheduling_policy()
 
 
 @pytest.fixture(autouse=True)
@@ -67,7 +63,7 @@ def _keeps_the_scheduling_policy():
     for, and a test file stalled for good on one core. This is also what tests the converter's fix
     (datasets/writer.py): run as root, every test that converts to video in this process fails without it."""
     yield
-    now = _scheduling_policy()
+    now = thread_scheduling_policy()
     if now != START_POLICY:  # put back, so that only the test that changed it fails
         os.sched_setscheduler(0, START_POLICY[0], os.sched_param(START_POLICY[1]))
     assert now == START_POLICY, f"this process's scheduling policy is {now}, not {START_POLICY} as it started"

@@ -48,6 +48,13 @@ def storage_features(features: dict[str, dict], use_videos: bool) -> dict[str, d
     return {k: ({**v, "dtype": "image"} if v["dtype"] == "video" else v) for k, v in features.items()}
 
 
+def thread_scheduling_policy() -> tuple[int, int] | None:
+    """The calling thread's (scheduling policy, priority); None where the OS has no such call (not Linux)."""
+    if not hasattr(os, "sched_getscheduler"):
+        return None
+    return os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+
+
 @contextlib.contextmanager
 def scheduling_policy_kept():
     """Give the calling thread back its scheduling policy when the block ends. SVT-AV1, the encoder behind
@@ -57,15 +64,12 @@ def scheduling_policy_kept():
     (they inherit the policy: a test worker's training runs, a script's next stages), would run ahead of
     everything else on the machine, and a child that busy-waits at that priority starves the very
     processes it waits for."""
-    if not hasattr(os, "sched_getscheduler"):  # not Linux
-        yield
-        return
-    policy, priority = os.sched_getscheduler(0), os.sched_getparam(0).sched_priority
+    before = thread_scheduling_policy()
     try:
         yield
     finally:
-        if (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) != (policy, priority):
-            os.sched_setscheduler(0, policy, os.sched_param(priority))
+        if thread_scheduling_policy() != before:
+            os.sched_setscheduler(0, before[0], os.sched_param(before[1]))
 
 
 def write_dataset(
