@@ -16,7 +16,8 @@ export TOKENIZERS_PARALLELISM ?= false
 # Two test processes, one test file each at a time (module fixtures are built once): on a 2-core machine
 # one process's interpreter start-ups and simulator builds overlap the other's work. Files go out in
 # collection order, slow files first (tests/conftest.py), not xdist's default of most tests first.
-# TEST_WORKERS=0 runs everything in this process.
+# TEST_WORKERS=0 runs everything in this process. The run ends with its 15 slowest setups and calls: where the
+# suite's time goes on the machine that ran it (the suite's budget is set on the slowest 2-core kind).
 TEST_WORKERS ?= 2
 PYTEST_ARGS ?=
 DEMO_ARGS ?=
@@ -47,7 +48,7 @@ endif
 	@touch $@
 
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder $(PYTEST_ARGS)
+	$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder --durations=15 $(PYTEST_ARGS)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests benchmarks examples
