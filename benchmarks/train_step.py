@@ -13,7 +13,7 @@ built-in (same optimizer, no EMA, default memory layout); "our options" adds wha
 `compile_model=true` included (U-Net and camera backbones torch.compile'd), in each `--compile-modes` mode;
 their compile time is the warm-up step's time, printed separately.
 
-    .venv/bin/python benchmarks/train_step.py [--rounds 3] [--only resnet18] [--skip-bf16] [--compile-modes reduce-overhead ...]
+    .venv/bin/python benchmarks/train_step.py [--rounds 3] [--only resnet18] [--emulated-bf16] [--compile-modes reduce-overhead ...]
 """
 
 from __future__ import annotations
@@ -124,7 +124,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3, help="timed rounds per case (after one warm-up)")
     parser.add_argument("--only", choices=["resnet18", "dinov3_vits16"], help="run one encoder's cases only")
-    parser.add_argument("--skip-bf16", action="store_true", help="leave out the bf16 cases (slow where emulated)")
+    parser.add_argument("--emulated-bf16", action="store_true",
+                        help="run the bf16 cases where bf16 is emulated too (~20x slower than fp32 there)")  # fmt: skip
     parser.add_argument(
         "--compile-modes",
         nargs="+",
@@ -132,12 +133,18 @@ def main() -> None:
         help="torch.compile modes of the all-options DINOv3 bf16 cases (frozen: the first only)",
     )
     args = parser.parse_args()
+    from lerobot_dinov3.policy.precision import cpu_bf16
+
     torch.manual_seed(0)
     print("machine:", machine())
+    # bf16 cases measure what native bf16 buys; where it is emulated they only measure the emulation, for minutes.
+    with_bf16 = cpu_bf16().native or args.emulated_bf16
+    if not with_bf16:
+        print("# bf16 cases left out: bf16 is emulated on this CPU (--emulated-bf16 runs them anyway)")
     with tempfile.TemporaryDirectory() as tmp:
         pretrained = save_random_pretrained(Path(tmp))
         cases = []
-        for bf16 in (False,) if args.skip_bf16 else (False, True):
+        for bf16 in (False, True) if with_bf16 else (False,):
             tag = "bf16" if bf16 else "fp32"
             if args.only in (None, "resnet18"):
                 cases.append(Case(f"builtin diffusion ResNet-18 [{tag}]", builtin_policy, bf16))
