@@ -3,7 +3,8 @@
 Defaults are the DINOv3-Diffusion-Policy study's appendix configuration (Diffusion Policy's CNN recipe with
 the small U-Net), not LeRobot's diffusion defaults. Every parent field keeps its meaning and CLI flag;
 the new fields are `vision_encoder`, `encoder_regime`, `pretrained_encoder`, `encoder_lr_scale`,
-`finetune_last_n_blocks`, `encoder_input_size`, `dinov3_pooling`, `scheduler_decay_steps` and the EMA settings,
+`finetune_last_n_blocks`, `encoder_input_size`, `dinov3_pooling`, `encoder_gradient_frames`, `scheduler_decay_steps`
+and the EMA settings,
 and `compile_model` also compiles the camera backbones.
 
 This module is imported at the start of every LeRobot script, so it must stay free of torch-heavy imports.
@@ -32,6 +33,7 @@ DINOV3_POOLINGS = ("cls", "spatial_softmax")
 DINOV3_ATTENTIONS = ("auto", "sdpa", "eager")
 DINOV3_CROP_FITS = ("resize", "pad", "truncate")
 NORMALIZATIONS = ("diffusion_policy", "min_max")
+ENCODER_GRADIENT_FRAMES = ("all", "last")
 
 
 def _check_choice(field: str, value: str, choices: tuple[str, ...], example: str | None = None) -> None:
@@ -123,6 +125,13 @@ class DiffusionDinov3Config(DiffusionConfig):
             extra draws cost only the U-Net: for ResNet-18 scratch at batch 32 the U-Net's forward+backward is
             a small share of the step (benchmarks/noise_draws.py times both). 1 is Diffusion Policy's estimator;
             more draws estimate the same loss with less variance. Inference is unchanged.
+        encoder_gradient_frames: training only; which observation steps the trained camera encoders learn
+            from. `all` (default, Diffusion Policy's) back-propagates through the images of every step. `last`
+            back-propagates through the newest step's images only and encodes the earlier steps without
+            autograd: no stored activations and no backward pass for them, so with 2 observation steps the
+            encoders' backward work halves. Every frame still trains the encoders, as the newest frame of the
+            windows that end on it; the U-Net still sees and learns from all steps' features. Inference is
+            unchanged. Not for `frozen`, which has no encoder gradients.
         scheduler_decay_steps: with `scheduler_name=constant_with_warmup`, the last this many steps of the run
             bring the rate down to zero along a cosine (warmup-stable-decay, policy/lr_schedule.py); 0 (default)
             keeps it constant to the end. The decay is placed by the run's `--steps`, so extending a finished
@@ -167,6 +176,7 @@ class DiffusionDinov3Config(DiffusionConfig):
     identity_normalized_dims: dict[str, list[int]] | None = None
 
     noise_draws_per_observation: int = 1
+    encoder_gradient_frames: str = "all"
 
     scheduler_decay_steps: int = 0
 
@@ -188,6 +198,7 @@ class DiffusionDinov3Config(DiffusionConfig):
         _check_choice("dinov3_crop_fit", self.dinov3_crop_fit, DINOV3_CROP_FITS)
         _check_choice("precision", self.precision, PRECISIONS)
         _check_choice("normalization", self.normalization, NORMALIZATIONS)
+        _check_choice("encoder_gradient_frames", self.encoder_gradient_frames, ENCODER_GRADIENT_FRAMES)
         # LeRobot's scripts read `use_amp`; it is decided again on every load, for the machine it runs on.
         self.use_amp = choose_precision(self.precision, self.device).use_amp
         if self.pretrained_backbone_weights is not None:
@@ -220,6 +231,11 @@ class DiffusionDinov3Config(DiffusionConfig):
             )
         if self.noise_draws_per_observation < 1:
             raise _invalid(f"noise_draws_per_observation must be >= 1, got {self.noise_draws_per_observation}.")
+        if self.encoder_gradient_frames != "all" and self.encoder_regime == "frozen":
+            raise _invalid(
+                f"encoder_gradient_frames={self.encoder_gradient_frames!r} limits which frames train the encoders, "
+                "but encoder_regime='frozen' trains none; leave encoder_gradient_frames at 'all'."
+            )
         if self.scheduler_decay_steps < 0:
             raise _invalid(f"scheduler_decay_steps must be >= 0, got {self.scheduler_decay_steps}.")
         if self.scheduler_decay_steps and self.scheduler_name != "constant_with_warmup":

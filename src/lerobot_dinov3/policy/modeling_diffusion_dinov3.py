@@ -83,7 +83,10 @@ class DiffusionDinov3Model(md.DiffusionModel):
 
     def _encode_observations(self, batch: dict[str, Tensor]) -> Tensor:
         """LeRobot's conditioning, except that a frozen backbone's features come from the frame cache when
-        training on dataset batches (which carry the frame `index` and the observation padding flags)."""
+        training on dataset batches (which carry the frame `index` and the observation padding flags), and
+        that with `encoder_gradient_frames=last` only the newest observation step is encoded with autograd."""
+        if self.training and self.config.encoder_gradient_frames == "last" and self.config.n_obs_steps > 1:
+            return self._encode_with_gradient_through_last_step(batch)
         encoders = self.camera_encoders()
         cached = (
             self.training
@@ -102,6 +105,15 @@ class DiffusionDinov3Model(md.DiffusionModel):
         if self.config.env_state_feature:
             conditioning.append(batch[OBS_ENV_STATE])
         return torch.cat(conditioning, dim=-1).flatten(start_dim=1)
+
+    def _encode_with_gradient_through_last_step(self, batch: dict[str, Tensor]) -> Tensor:
+        """LeRobot's conditioning computed in two parts, the earlier observation steps without autograd and
+        the newest with it, laid out as LeRobot lays them out: (B, steps x features), step-major."""
+        keys = [key for key in (OBS_STATE, OBS_IMAGES, OBS_ENV_STATE) if key in batch]
+        with torch.no_grad():
+            earlier = super()._prepare_global_conditioning({key: batch[key][:, :-1] for key in keys})
+        newest = super()._prepare_global_conditioning({key: batch[key][:, -1:] for key in keys})
+        return torch.cat([earlier, newest], dim=1)
 
     def camera_encoders(self) -> list[nn.Module]:
         if not self.config.image_features:
