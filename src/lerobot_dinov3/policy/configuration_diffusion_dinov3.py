@@ -130,8 +130,9 @@ class DiffusionDinov3Config(DiffusionConfig):
             back-propagates through the newest step's images only and encodes the earlier steps without
             autograd: no stored activations and no backward pass for them, so with 2 observation steps the
             encoders' backward work halves. Every frame still trains the encoders, as the newest frame of the
-            windows that end on it; the U-Net still sees and learns from all steps' features. Inference is
-            unchanged. Not for `frozen`, which has no encoder gradients.
+            windows that end on it; the U-Net still sees and learns from all steps' features. One difference
+            in augmentation: LeRobot draws one random crop offset per camera and batch, and the two parts draw
+            one each. Inference is unchanged. Not for `frozen`, which has no encoder gradients.
         scheduler_decay_steps: with `scheduler_name=constant_with_warmup`, the last this many steps of the run
             bring the rate down to zero along a cosine (warmup-stable-decay, policy/lr_schedule.py); 0 (default)
             keeps it constant to the end. The decay is placed by the run's `--steps`, so extending a finished
