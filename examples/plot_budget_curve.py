@@ -27,7 +27,7 @@ def main(csv_path: Path, png_path: Path) -> None:
     recipes: dict[str, list[dict]] = {}
     for row in rows:
         recipes.setdefault(row["recipe"], []).append(row)
-    fig, ax = plt.subplots(figsize=(7.5, 6.5))
+    fig, ax = plt.subplots(figsize=(12, 6.5))
     # More recipes than the default cycle's 10 colours: one colour and marker each, so no two lines look alike.
     # tab20 lists its colours in dark/light pairs: the first 10 recipes take the dark ones, the next 10 the light.
     palette, markers = plt.get_cmap("tab20").colors, "osD^v<>Ph*X"
@@ -49,10 +49,10 @@ def main(csv_path: Path, png_path: Path) -> None:
     ax.set_ylabel("test success (50 episodes, 95% Wilson)")
     ax.set_ylim(0, 1.05)
     ax.set_title("Lift from scratch: success against training compute")
-    # Below the axes: with a dozen recipes, a legend inside covers points.
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
+    # Below the axes: with a dozen recipes, a legend inside covers points. No tight_layout: it would shrink the
+    # axes to make room for a legend wider than they are; savefig's tight bounding box takes the legend in.
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     fig.savefig(png_path, dpi=120, bbox_inches="tight")
     print(f"wrote {png_path}")
 
