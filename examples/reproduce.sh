@@ -14,13 +14,15 @@
 # dataset are reused, the grid resumes training from its last checkpoint and keeps finished evaluations.
 # The final checkpoint lands in OUT_DIR/<task>/<encoder>/scratch/train/checkpoints/last/pretrained_model.
 #
-# Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (resnet18 1200, dinov3_vits16 700), BATCH (32),
+# Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (resnet18 1200, dinov3_vits16 900), BATCH (32),
 # DINOV3_INPUT (64: the ViT takes the whole 76 px crop resized to 64 px, 4x4 patches; empty: resized up to
 # 80 px, 5x5 patches, the policy's default, whose fp32 step costs 1.2-1.5x as much),
 # LR (5e-4), WARMUP (100), LR_SCHEDULE (constant_with_warmup; any diffusers schedule name, e.g. cosine),
 # LR_DECAY_STEPS (0; N > 0: the rate, constant until then, decays to zero along a cosine over the run's last N
 # steps; on a finished constant run re-run with more STEPS, the extension is where it decays),
-# NOISE_DRAWS (2: noise draws per encoded observation), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
+# NOISE_DRAWS (2: noise draws per encoded observation), GRADIENT_FRAMES (last: the encoders back-propagate
+# through the newest observation step only, the earlier one encoded without autograd; all: through both, Diffusion
+# Policy's), EPISODES (50), EVAL_EVERY (STEPS: final checkpoint
 # only), SAVE_EVERY (a divisor of EVAL_EVERY, at most STEPS/4), EXTRA_TRAIN_ARGS (more lerobot-train flags,
 # space-separated, e.g. for an ablation: EXTRA_TRAIN_ARGS="--policy.normalization=min_max" or
 # "--policy.dinov3_crop_fit=truncate"; use its own OUT_DIR).
@@ -40,7 +42,7 @@ case "$TASK" in
 esac
 case "$ENCODER" in
   resnet18) DEFAULT_STEPS=1200 ;;
-  dinov3_vits16) DEFAULT_STEPS=700  ;;
+  dinov3_vits16) DEFAULT_STEPS=900  ;;
   *) echo "$0: ENCODER must be resnet18 or dinov3_vits16, got '$ENCODER'" >&2; exit 2 ;;
 esac
 DEMOS=${DEMOS:-200}
@@ -52,6 +54,7 @@ WARMUP=${WARMUP:-100}
 LR_SCHEDULE=${LR_SCHEDULE:-constant_with_warmup}
 LR_DECAY_STEPS=${LR_DECAY_STEPS:-0}
 NOISE_DRAWS=${NOISE_DRAWS:-2}
+GRADIENT_FRAMES=${GRADIENT_FRAMES:-last}
 EPISODES=${EPISODES:-50}
 EVAL_EVERY=${EVAL_EVERY:-$STEPS}
 if [ -z "${SAVE_EVERY:-}" ]; then
@@ -101,14 +104,15 @@ else
   fi
 fi
 
-stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, lr $LR $LR_SCHEDULE, $NOISE_DRAWS noise draws${EXTRA[*]:+, ${EXTRA[*]//--train-arg=/}}) and evaluate $EPISODES test episodes from seed 100000"
+stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, lr $LR $LR_SCHEDULE, $NOISE_DRAWS noise draws, encoder_gradient_frames=$GRADIENT_FRAMES${EXTRA[*]:+, ${EXTRA[*]//--train-arg=/}}) and evaluate $EPISODES test episodes from seed 100000"
 "$BIN/lerobot-dinov3" grid --tasks "$TASK" --encoders "$ENCODER" --regimes scratch --dataset "$TASK=$DATASET" \
   --out "$OUT" --steps "$STEPS" --batch-size "$BATCH" --save-every "$SAVE_EVERY" --eval-every "$EVAL_EVERY" \
   --eval-episodes "$EPISODES" --splits test --eval-batch-size 10 --device cpu \
   --train-arg=--num_workers=2 \
   --train-arg=--policy.optimizer_lr="$LR" --train-arg=--policy.scheduler_warmup_steps="$WARMUP" \
   --train-arg=--policy.scheduler_name="$LR_SCHEDULE" \
-  --train-arg=--policy.noise_draws_per_observation="$NOISE_DRAWS" "${EXTRA[@]}" \
+  --train-arg=--policy.noise_draws_per_observation="$NOISE_DRAWS" \
+  --train-arg=--policy.encoder_gradient_frames="$GRADIENT_FRAMES" "${EXTRA[@]}" \
   --eval-arg=--policy.noise_scheduler_type=DDIM --eval-arg=--policy.num_inference_steps=10
 
 stage "4/4 report"
