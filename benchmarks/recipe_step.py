@@ -10,6 +10,11 @@ cores the loader workers' decoding competes with the trainer's threads, so it sh
 
     .venv/bin/python benchmarks/recipe_step.py DATASET_ROOT --steps 12 --rounds 2 \\
         --variant "torchcodec=--dataset.video_backend=torchcodec" --variant "workers 0=--num_workers=0"
+
+RECIPE follows examples/reproduce.sh's defaults, `encoder_gradient_frames=last` included since 2026-12-22 (the
+results file's earlier runs timed the recipe through both steps; that one is now the variant
+"all frames=--policy.encoder_gradient_frames=all"). A variant's flags come after RECIPE's, and lerobot-train's
+parser (draccus) keeps the last value of a flag given twice.
 """
 
 from __future__ import annotations
@@ -30,7 +35,8 @@ from train_step import machine
 
 RECIPE = ["--batch_size=32", "--num_workers=2", "--env.action_space=abs", "--policy.device=cpu",
           "--policy.optimizer_lr=5e-4", "--policy.scheduler_warmup_steps=100",
-          "--policy.scheduler_name=constant_with_warmup", "--policy.noise_draws_per_observation=2"]  # fmt: skip
+          "--policy.scheduler_name=constant_with_warmup", "--policy.noise_draws_per_observation=2",
+          "--policy.encoder_gradient_frames=last"]  # fmt: skip
 
 
 def run(dataset: Path, encoder: str, out: Path, flags: list[str], steps: int) -> list[tuple[int, float, float]]:
