@@ -22,8 +22,7 @@ from pathlib import Path
 
 import torch
 
-import train_step
-from train_step import CAMERAS, machine, our_policy, save_random_pretrained
+from train_step import CAMERAS, batch, machine, our_policy, save_random_pretrained
 
 
 def median_time(fn, repeats: int) -> float:
@@ -43,8 +42,7 @@ def breakdown(encoder: str, pretrained: dict[str, Path], batch_size: int, repeat
     policy = our_policy(encoder, "scratch", pretrained, **overrides)
     policy.train()
     optimizer = torch.optim.AdamW(policy.get_optim_params(), lr=1e-4, weight_decay=1e-6, fused=True)
-    train_step.BATCH = batch_size
-    data = train_step.batch()
+    data = batch(size=batch_size)
     encoders = policy.diffusion.camera_encoders()
     newest = [data[key][:, -1] for key in CAMERAS]
 
@@ -86,8 +84,7 @@ def profile_vit(pretrained: dict[str, Path], batch_size: int) -> None:
 
     policy = our_policy("dinov3_vits16", "scratch", pretrained, encoder_input_size=64)
     policy.train()
-    train_step.BATCH = batch_size
-    images = train_step.batch()[CAMERAS[0]][:, -1]
+    images = batch(size=batch_size)[CAMERAS[0]][:, -1]
     encoder = policy.diffusion.camera_encoders()[0]
 
     def forward_backward():

@@ -44,17 +44,17 @@ def features():
     return inputs, {"action": PolicyFeature(FeatureType.ACTION, (10,))}
 
 
-def batch(seed: int = 0) -> dict[str, torch.Tensor]:
+def batch(seed: int = 0, size: int = BATCH) -> dict[str, torch.Tensor]:
     g = torch.Generator().manual_seed(seed)
-    data = {key: torch.randn(BATCH, 2, 3, 84, 84, generator=g) for key in CAMERAS}
-    data["observation.state"] = torch.randn(BATCH, 2, 9, generator=g)
-    data["action"] = torch.randn(BATCH, 16, 10, generator=g).clamp(-1, 1)
-    data["action_is_pad"] = torch.zeros(BATCH, 16, dtype=torch.bool)
+    data = {key: torch.randn(size, 2, 3, 84, 84, generator=g) for key in CAMERAS}
+    data["observation.state"] = torch.randn(size, 2, 9, generator=g)
+    data["action"] = torch.randn(size, 16, 10, generator=g).clamp(-1, 1)
+    data["action_is_pad"] = torch.zeros(size, 16, dtype=torch.bool)
     # What LeRobot's dataloader adds: frame indices (distinct frames) and observation padding flags; the
     # frozen regime's feature cache keys on them (after the warm-up step every frame is cached: the steady
     # state after one epoch).
-    data["index"] = torch.arange(BATCH) * 10 + 1
-    data["observation.state_is_pad"] = torch.zeros(BATCH, 2, dtype=torch.bool)
+    data["index"] = torch.arange(size) * 10 + 1
+    data["observation.state_is_pad"] = torch.zeros(size, 2, dtype=torch.bool)
     return data
 
 
