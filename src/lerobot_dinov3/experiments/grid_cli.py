@@ -33,7 +33,7 @@ from lerobot_dinov3.cli_args import add_repeatable
 from lerobot_dinov3.experiments import study
 from lerobot_dinov3.experiments.cells import DONE, FAILED, NOT_RUN, WEIGHTS_UNAVAILABLE
 from lerobot_dinov3.experiments.grid_plan import find_scripts, make_plan, print_plan
-from lerobot_dinov3.experiments.grid_runner import BUSY, Progress, run_locked_cell, write_manifest
+from lerobot_dinov3.experiments.grid_runner import BUSY, TRAINED, Progress, run_locked_cell, write_manifest
 
 
 def add_arguments(parser) -> None:
@@ -77,6 +77,12 @@ def add_arguments(parser) -> None:
         help="train rollouts per checkpoint (default: --eval-episodes, at most one per stored initial state)",
     )
     parser.add_argument("--splits", default="test,train", help="which rows to evaluate (default %(default)s)")
+    parser.add_argument(
+        "--train-only",
+        action="store_true",
+        help="train each cell to --steps and evaluate nothing; the cell stays unfinished, and a later call "
+        "without this flag (with the same or more --steps) trains on from there and evaluates",
+    )
     parser.add_argument("--eval-batch-size", type=int, default=0, help="parallel envs per lerobot-eval (0: auto)")
     parser.add_argument("--device", help="--policy.device for training and evaluation (default: LeRobot's choice)")
     add_repeatable(
@@ -172,7 +178,7 @@ def run(args) -> int:
                 message = cell.status().get("message", "") if outcome in (FAILED, WEIGHTS_UNAVAILABLE) else ""
                 progress.write(f"{cell.name}: {outcome}" + (f": {message}" if message else ""))
                 progress.advance()
-    order = (DONE, "skipped", BUSY, WEIGHTS_UNAVAILABLE, FAILED)
+    order = (DONE, TRAINED, "skipped", BUSY, WEIGHTS_UNAVAILABLE, FAILED)
     parts = [f"{len(v)} {k.replace('_', ' ')}" for k in order for v in [outcomes.get(k)] if v]
     parts += [f"{len(v)} {k}" for k, v in outcomes.items() if k not in order]
     print(
@@ -182,5 +188,5 @@ def run(args) -> int:
     for key in (WEIGHTS_UNAVAILABLE, FAILED):
         if outcomes.get(key):
             print(f"grid: {key.replace('_', ' ')}: {', '.join(outcomes[key])} (reason in each cell's status.json)")
-    unfinished = set(outcomes) - {DONE, "skipped", WEIGHTS_UNAVAILABLE}
+    unfinished = set(outcomes) - {DONE, TRAINED, "skipped", WEIGHTS_UNAVAILABLE}
     return 1 if unfinished else 0

@@ -333,7 +333,8 @@ def print_plan(plan: Plan) -> None:
         print(
             f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_mode or '-'}, "
             f"{ds.init_states} initial states) -> {plan.steps[task]} steps, checkpoints every "
-            f"{plan.save_every[task]}, evaluated at {plan.eval_steps[task]}"
+            f"{plan.save_every[task]}, "
+            + ("not evaluated (--train-only)" if plan.args.train_only else f"evaluated at {plan.eval_steps[task]}")
         )
     for cell in plan.cells:
         state = "done, skipped" if cell.is_done() else cell.status()["status"]

@@ -20,6 +20,7 @@ from lerobot_dinov3.experiments.cells import (
     DONE,
     FAILED,
     GRID_MANIFEST,
+    PENDING,
     RUNNING,
     WEIGHTS_UNAVAILABLE,
     Cell,
@@ -31,6 +32,7 @@ from lerobot_dinov3.experiments.grid_plan import Plan, asked_decay_steps, eval_c
 _STEP = re.compile(r"\bstep:(\d+)\b")
 _END_OF_TRAINING = "End of training"  # lerobot-train's last log line before the optional push and teardown
 BUSY = "busy"
+TRAINED = "trained"  # --train-only: trained to its steps, not evaluated, not finished
 
 
 def subprocess_environment() -> dict[str, str]:
@@ -304,6 +306,10 @@ def run_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> str:
             cell.set_status(WEIGHTS_UNAVAILABLE, problem, source=source)
             return WEIGHTS_UNAVAILABLE
     status, message = train_cell(plan, cell, progress, env)
+    if not status and plan.args.train_only:
+        steps = plan.steps[cell.task]
+        cell.set_status(PENDING, f"trained to step {steps}; not evaluated (--train-only)", trained_steps=steps)
+        return TRAINED
     if not status:
         status, message = eval_cell(plan, cell, progress, env)
     if status:
