@@ -14,7 +14,14 @@
 # dataset are reused, the grid resumes training from its last checkpoint and keeps finished evaluations.
 # The final checkpoint lands in OUT_DIR/<task>/<encoder>/scratch/train/checkpoints/last/pretrained_model.
 #
-# Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (resnet18 1200, dinov3_vits16 900), BATCH (32),
+# The budget (BUDGET_MIN, 120 minutes for this invocation, all stages) is kept by measuring, not assuming: after
+# the demos and the conversion, the run's first 40 steps are trained alone (grid --train-only) and the steps
+# between its checkpoints at 20 and 40 timed; the run then trains on to STEPS, or to fewer if STEPS would not
+# leave room for the evaluation (experiments/time_budget.py). The choice is recorded in
+# OUT_DIR/budget_<task>_<encoder>.json, and a re-run after an interruption trains to the recorded steps.
+#
+# Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (the most steps: resnet18 1200, dinov3_vits16 2800),
+# BUDGET_MIN (120; 0: train all STEPS, however long it takes, e.g. to train a finished run further), BATCH (32),
 # DINOV3_INPUT (64: the ViT takes the whole 76 px crop resized to 64 px, 4x4 patches; empty: resized up to
 # 80 px, 5x5 patches, the policy's default, whose fp32 step costs 1.2-1.5x as much),
 # LR (5e-4), WARMUP (100), LR_SCHEDULE (constant_with_warmup; any diffusers schedule name, e.g. cosine),
@@ -42,7 +49,7 @@ case "$TASK" in
 esac
 case "$ENCODER" in
   resnet18) DEFAULT_STEPS=1200 ;;
-  dinov3_vits16) DEFAULT_STEPS=900  ;;
+  dinov3_vits16) DEFAULT_STEPS=2800 ;;
   *) echo "$0: ENCODER must be resnet18 or dinov3_vits16, got '$ENCODER'" >&2; exit 2 ;;
 esac
 DEMOS=${DEMOS:-200}
@@ -56,22 +63,23 @@ LR_DECAY_STEPS=${LR_DECAY_STEPS:-0}
 NOISE_DRAWS=${NOISE_DRAWS:-2}
 GRADIENT_FRAMES=${GRADIENT_FRAMES:-last}
 EPISODES=${EPISODES:-50}
-EVAL_EVERY=${EVAL_EVERY:-$STEPS}
-if [ -z "${SAVE_EVERY:-}" ]; then
-  # The grid evaluates saved checkpoints only, so SAVE_EVERY must divide EVAL_EVERY; the largest divisor that
-  # is at most a quarter of the run leaves a checkpoint to resume from at least every quarter.
-  SAVE_EVERY=$EVAL_EVERY
-  for (( n = 2; SAVE_EVERY > STEPS / 4 && n <= EVAL_EVERY; n++ )); do
-    if (( EVAL_EVERY % n == 0 && EVAL_EVERY / n <= STEPS / 4 )); then SAVE_EVERY=$(( EVAL_EVERY / n )); fi
-  done
-fi
+BUDGET_MIN=${BUDGET_MIN:-120}
+case "$BUDGET_MIN" in
+  ''|*[!0-9]*) echo "$0: BUDGET_MIN must be a whole number of minutes (0: no budget), got '$BUDGET_MIN'" >&2; exit 2 ;;
+esac
 
-EXTRA=()
+TRAIN=(--train-arg=--num_workers=2
+  --train-arg=--policy.optimizer_lr="$LR" --train-arg=--policy.scheduler_warmup_steps="$WARMUP"
+  --train-arg=--policy.scheduler_name="$LR_SCHEDULE"
+  --train-arg=--policy.noise_draws_per_observation="$NOISE_DRAWS"
+  --train-arg=--policy.encoder_gradient_frames="$GRADIENT_FRAMES")
 if [ "$ENCODER" = dinov3_vits16 ] && [ -n "${DINOV3_INPUT-64}" ]; then
-  EXTRA+=("--train-arg=--policy.encoder_input_size=${DINOV3_INPUT-64}")
+  TRAIN+=("--train-arg=--policy.encoder_input_size=${DINOV3_INPUT-64}")
 fi
-if [ "$LR_DECAY_STEPS" != 0 ]; then EXTRA+=("--train-arg=--policy.scheduler_decay_steps=$LR_DECAY_STEPS"); fi
-for flag in ${EXTRA_TRAIN_ARGS:-}; do EXTRA+=("--train-arg=$flag"); done
+for flag in ${EXTRA_TRAIN_ARGS:-}; do TRAIN+=("--train-arg=$flag"); done
+# The decaying tail is placed once the run's length is known, so the timed first segment trains without it.
+TAIL=()
+if [ "$LR_DECAY_STEPS" != 0 ]; then TAIL+=("--train-arg=--policy.scheduler_decay_steps=$LR_DECAY_STEPS"); fi
 HERE=$(cd "$(dirname "$0")/.." && pwd)
 BIN=${VIRTUAL_ENV:-$HERE/.venv}/bin
 export MUJOCO_GL=${MUJOCO_GL:-egl} PYOPENGL_PLATFORM=${PYOPENGL_PLATFORM:-egl} HF_HUB_OFFLINE=${HF_HUB_OFFLINE:-1}
@@ -104,16 +112,49 @@ else
   fi
 fi
 
-stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, lr $LR $LR_SCHEDULE, $NOISE_DRAWS noise draws, encoder_gradient_frames=$GRADIENT_FRAMES${EXTRA[*]:+, ${EXTRA[*]//--train-arg=/}}) and evaluate $EPISODES test episodes from seed 100000"
-"$BIN/lerobot-dinov3" grid --tasks "$TASK" --encoders "$ENCODER" --regimes scratch --dataset "$TASK=$DATASET" \
-  --out "$OUT" --steps "$STEPS" --batch-size "$BATCH" --save-every "$SAVE_EVERY" --eval-every "$EVAL_EVERY" \
-  --eval-episodes "$EPISODES" --splits test --eval-batch-size 10 --device cpu \
-  --train-arg=--num_workers=2 \
-  --train-arg=--policy.optimizer_lr="$LR" --train-arg=--policy.scheduler_warmup_steps="$WARMUP" \
-  --train-arg=--policy.scheduler_name="$LR_SCHEDULE" \
-  --train-arg=--policy.noise_draws_per_observation="$NOISE_DRAWS" \
-  --train-arg=--policy.encoder_gradient_frames="$GRADIENT_FRAMES" "${EXTRA[@]}" \
-  --eval-arg=--policy.noise_scheduler_type=DDIM --eval-arg=--policy.num_inference_steps=10
+grid() {
+  "$BIN/lerobot-dinov3" grid --tasks "$TASK" --encoders "$ENCODER" --regimes scratch --dataset "$TASK=$DATASET" \
+    --out "$OUT" --batch-size "$BATCH" --eval-episodes "$EPISODES" --splits test --eval-batch-size 10 --device cpu \
+    "${TRAIN[@]}" --eval-arg=--policy.noise_scheduler_type=DDIM --eval-arg=--policy.num_inference_steps=10 "$@"
+}
+
+TIMED_FROM=20 TIMED_TO=40
+BUDGET_FILE="$OUT/budget_${TASK}_${ENCODER}.json"
+CELL="$OUT/$TASK/$ENCODER/scratch"
+TRAINED=$(basename "$(readlink "$CELL/train/checkpoints/last" 2>/dev/null || echo 0)")
+if (( BUDGET_MIN > 0 )) && [ ! -f "$BUDGET_FILE" ] && (( 10#$TRAINED > 0 && 10#$TRAINED <= TIMED_TO )); then
+  # Interrupted while timing: steps from two runs cannot be timed against each other, so time them again.
+  echo "$CELL was interrupted while its first $TIMED_TO steps were timed: timing them again" | tee -a "$LOG"
+  rm -rf "$CELL"
+  TRAINED=0
+fi
+if (( BUDGET_MIN > 0 )) && [ -f "$BUDGET_FILE" ]; then
+  STEPS=$("$BIN/python" -c 'import json, sys; print(json.load(open(sys.argv[1]))["steps"])' "$BUDGET_FILE")
+  echo "$STEPS steps, as chosen for the budget before ($BUDGET_FILE); to train further: BUDGET_MIN=0 STEPS=N" \
+    | tee -a "$LOG"
+elif (( BUDGET_MIN > 0 && 10#$TRAINED > 0 )); then
+  echo "$CELL trained before without a budget: training it to $STEPS steps" | tee -a "$LOG"
+elif (( BUDGET_MIN > 0 && STEPS > 2 * TIMED_TO )); then
+  stage "3/4 train the first $TIMED_TO steps, timing steps $TIMED_FROM-$TIMED_TO against the $BUDGET_MIN-minute budget"
+  grid --steps "$TIMED_TO" --save-every "$TIMED_FROM" --train-only
+  STEPS=$("$BIN/python" -m lerobot_dinov3.experiments.time_budget "$CELL/logs/train.log" \
+    --from-step "$TIMED_FROM" --to-step "$TIMED_TO" --seconds-left "$(( BUDGET_MIN * 60 - ($(date +%s) - START) ))" \
+    --max-steps "$STEPS" --encoder "$ENCODER" --episodes "$EPISODES" --batch-size "$BATCH" --record "$BUDGET_FILE" \
+    2> >(tee -a "$LOG" >&2))
+fi
+
+EVAL_EVERY=${EVAL_EVERY:-$STEPS}
+if [ -z "${SAVE_EVERY:-}" ]; then
+  # The grid evaluates saved checkpoints only, so SAVE_EVERY must divide EVAL_EVERY; the largest divisor that
+  # is at most a quarter of the run leaves a checkpoint to resume from at least every quarter.
+  SAVE_EVERY=$EVAL_EVERY
+  for (( n = 2; SAVE_EVERY > STEPS / 4 && n <= EVAL_EVERY; n++ )); do
+    if (( EVAL_EVERY % n == 0 && EVAL_EVERY / n <= STEPS / 4 )); then SAVE_EVERY=$(( EVAL_EVERY / n )); fi
+  done
+fi
+ARGS=("${TRAIN[@]}" "${TAIL[@]}")
+stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, ${ARGS[*]//--train-arg=/}) and evaluate $EPISODES test episodes from seed 100000"
+grid --steps "$STEPS" --save-every "$SAVE_EVERY" --eval-every "$EVAL_EVERY" "${TAIL[@]}"
 
 stage "4/4 report"
 "$BIN/lerobot-dinov3" report "$OUT" --out "$OUT/report"

@@ -26,7 +26,7 @@ from conftest import make_robomimic_like_dataset, subprocess_env, train_hooks_en
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import grid_cli, grid_plan, grid_runner
+from lerobot_dinov3.experiments import grid_cli, grid_plan, grid_runner, time_budget
 from lerobot_dinov3.experiments.cells import DONE, FAILED, PENDING, WEIGHTS_UNAVAILABLE, Cell
 
 TOKEN = "hf_gridsecret_0123456789abcdef"
@@ -355,6 +355,11 @@ def test_killed_training_resumes_from_its_checkpoint(grid_runs):
     tail = [rates(resumed)[step] for step in range(SAVE_EVERY + 1, STEPS + 1)]
     assert tail == pytest.approx([peak * f for f in (0.854, 0.5, 0.146, 0.0)], rel=0.05, abs=1e-12), tail
     assert sorted(cell.checkpoints()) == [4, 8]
+    # A budgeted recipe times its steps from these lines; here the two checkpoints came from two runs.
+    log = cell.logs_dir / "train.log"
+    assert [sorted(run) for run in time_budget.checkpoint_times(log)] == [[SAVE_EVERY], [STEPS]]
+    with pytest.raises(UserError, match="different lerobot-train runs"):
+        time_budget.seconds_per_step(log, SAVE_EVERY, STEPS)
 
 
 @pytest.mark.slow
@@ -519,6 +524,32 @@ def test_a_finished_cell_asked_for_more_steps_trains_on(tmp_path, lift_dataset, 
     (cell.train_dir / "checkpoints" / "last").symlink_to("000004")
     assert grid_runner.run_cell(plan_of(12), cell, progress, {}) == "skipped" and len(ran) == 2
     assert "step-8 checkpoint is gone" in said[-1]
+
+
+def test_train_only_trains_and_leaves_the_cell_to_a_later_call(tmp_path, lift_dataset, monkeypatch, capsys):
+    """--train-only (a recipe timing its first steps): trained, not evaluated, not finished; the next call
+    without it trains on to its steps and evaluates."""
+    ran = []
+
+    def fake_train(plan, cell, progress, env):
+        ran.append(("train", plan.steps[cell.task]))
+        fake_checkpoint(cell, plan.steps[cell.task])
+        return "", ""
+
+    monkeypatch.setattr(grid_runner, "train_cell", fake_train)
+    monkeypatch.setattr(grid_runner, "eval_cell", lambda plan, cell, progress, env: ran.append(("eval",)) or ("", ""))
+    monkeypatch.setattr(grid_plan, "find_scripts", lambda args: {})
+    argv = ["grid", "--tasks", "lift", "--encoders", "resnet18", "--regimes", "scratch", "--dataset",
+            f"lift={lift_dataset}", "--out", str(tmp_path / "runs"), "--no-progress", "--splits", "test"]  # fmt: skip
+    assert main([*argv, "--steps", "4", "--save-every", "2", "--train-only"]) == 0
+    cell = Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
+    assert ran == [("train", 4)] and not cell.is_done()
+    assert cell.status()["status"] == PENDING and "not evaluated (--train-only)" in cell.status()["message"]
+    assert "1 trained" in capsys.readouterr().out
+    assert main([*argv, "--dry-run", "--steps", "4", "--train-only"]) == 0
+    assert "not evaluated (--train-only)" in capsys.readouterr().out
+    assert main([*argv, "--steps", "8", "--save-every", "4"]) == 0
+    assert ran == [("train", 4), ("train", 8), ("eval",)] and cell.is_done() and cell.status()["steps"] == 8
 
 
 def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path):

@@ -1,0 +1,163 @@
+"""How many training steps fit a wall-clock budget on this machine, measured, not assumed.
+
+The CPUs this package runs on differ several-fold in fp32 speed, so a fixed step count that fits two hours on
+one machine takes four on another. A recipe with a budget instead trains a short first segment of the real run
+(`lerobot-dinov3 grid --train-only`), times the steps between two of its checkpoints from lerobot-train's own
+log, and gives the run the most steps that still leave room for what follows: restarting lerobot-train, the
+evaluation and the report. The first segment is not thrown away; the run resumes from it.
+
+An evaluation's cost is counted in training steps of the same machine, because both are bound by the same
+cores: a 50-episode evaluation (DDIM-10, 10 envs at a time, episodes that fail run to the horizon) costs about
+90-110 batch-32 ResNet-18 steps and 140-150 DINOv3-S steps on the machines measured (docs/results/README.md);
+the figures below leave headroom above those.
+
+    python -m lerobot_dinov3.experiments.time_budget CELL_TRAIN_LOG --from-step 20 --to-step 40 \\
+        --seconds-left 5400 --max-steps 1200 --encoder resnet18 --episodes 50 --batch-size 32 --record FILE
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from lerobot_dinov3.errors import UserError
+
+# One 50-episode evaluation, in batch-32 training steps of the same machine.
+EVAL_STEPS_PER_50_EPISODES = {"resnet18": 130, "dinov3_vits16": 180}
+# Starting lerobot-train again to resume, lerobot-eval, and the report: interpreter and LeRobot start-ups,
+# dataset and checkpoint loading, simulator builds.
+FIXED_OVERHEAD_S = 240.0
+# The machine's speed drifts within a run (seen: 15% over an hour on one machine); the rest of the run is
+# planned at this fraction of the measured speed.
+SPEED_MARGIN = 0.9
+# Step counts are rounded down to a multiple of this, so that the recipe's checkpoint interval divides them.
+STEP_MULTIPLE = 20
+
+_CHECKPOINT = re.compile(r"(\d{4}-\d\d-\d\d \d\d:\d\d:\d\d) .*Checkpoint policy after step (\d+)\b")
+
+
+def checkpoint_times(train_log: Path) -> list[dict[int, float]]:
+    """When lerobot-train logged each checkpoint (epoch seconds), one dict per command the grid ran (its
+    log gives each command a `=====` header), oldest first."""
+    try:
+        text = train_log.read_text(errors="replace")
+    except OSError as e:
+        raise UserError(f"{train_log}: cannot read the training log ({e.strerror})") from None
+    runs = []
+    for run in text.split("\n====="):
+        times = {int(m[2]): time.mktime(time.strptime(m[1], "%Y-%m-%d %H:%M:%S")) for m in _CHECKPOINT.finditer(run)}
+        if times:
+            runs.append(times)
+    return runs
+
+
+def seconds_per_step(train_log: Path, from_step: int, to_step: int) -> float:
+    """The wall-clock seconds per step between two checkpoints of one lerobot-train run (data loading and
+    logging included, the first steps' warm-up excluded)."""
+    if not 0 < from_step < to_step:
+        raise UserError(f"the timed steps must satisfy 0 < from < to, got {from_step} and {to_step}")
+    runs = checkpoint_times(train_log)
+    timed = [run for run in runs if from_step in run and to_step in run]
+    if not timed:
+        found = sorted({step for run in runs for step in run})
+        apart = {from_step, to_step} <= set(found)
+        raise UserError(
+            f"{train_log}: "
+            + (
+                f"checkpoints {from_step} and {to_step} were written by different lerobot-train runs (resumed in "
+                "between), so the time between them is not the steps'; train the first segment again in one go"
+                if apart
+                else f"no 'Checkpoint policy after step N' line for both steps {from_step} and {to_step} "
+                f"(found: {found or 'none'})"
+            )
+        )
+    times = timed[-1]
+    # Timestamps have one-second resolution: a step can never be measured as free.
+    return max(times[to_step] - times[from_step], 1.0) / (to_step - from_step)
+
+
+@dataclass(frozen=True)
+class BudgetedSteps:
+    steps: int  # the run's total steps
+    max_steps: int  # what the recipe would train without the budget
+    seconds_per_step: float
+    seconds_left: float  # of the budget, when the steps were chosen
+    reserved_s: float  # of those, for restarting, evaluating and reporting
+    done_steps: int  # trained when the steps were chosen
+
+
+def steps_within_budget(
+    seconds_left: float,
+    step_s: float,
+    done_steps: int,
+    max_steps: int,
+    encoder: str,
+    episodes: int = 50,
+    batch_size: int = 32,
+) -> BudgetedSteps:
+    """The most steps (at most `max_steps`, at least `done_steps`) whose remaining training, with the restart,
+    the evaluation and the report after it, fits in `seconds_left`. The evaluation's share scales with the
+    episodes and, since the measured step does, inversely with the batch (a smaller batch's step is cheaper
+    but not proportionally, so this errs towards reserving too much)."""
+    if encoder not in EVAL_STEPS_PER_50_EPISODES:
+        raise UserError(f"unknown encoder {encoder!r}; valid: {', '.join(EVAL_STEPS_PER_50_EPISODES)}")
+    if step_s <= 0 or episodes < 0 or batch_size <= 0 or max_steps < done_steps:
+        raise UserError(
+            f"cannot plan a budget from a step of {step_s} s, {episodes} episodes, batch {batch_size}, "
+            f"{done_steps} steps done of at most {max_steps}"
+        )
+    eval_s = EVAL_STEPS_PER_50_EPISODES[encoder] * step_s * (episodes / 50) * (32 / batch_size)
+    reserved = FIXED_OVERHEAD_S + eval_s
+    more = int(max(seconds_left - reserved, 0.0) * SPEED_MARGIN / step_s)
+    steps = min(max_steps, done_steps + more)
+    if steps < max_steps:
+        steps = max(done_steps, steps - steps % STEP_MULTIPLE)
+    return BudgetedSteps(steps, max_steps, step_s, seconds_left, reserved, done_steps)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m lerobot_dinov3.experiments.time_budget",
+        description="Print the total training steps that fit the rest of a wall-clock budget, timed from the "
+        "checkpoints a first segment of the run logged (how the choice was made goes to stderr); optionally "
+        "record the choice as JSON.",
+    )
+    parser.add_argument("train_log", type=Path, help="the cell's logs/train.log")
+    parser.add_argument("--from-step", type=int, required=True, help="first timed checkpoint")
+    parser.add_argument("--to-step", type=int, required=True, help="last timed checkpoint: the steps done")
+    parser.add_argument("--seconds-left", type=float, required=True, help="what is left of the budget now")
+    parser.add_argument("--max-steps", type=int, required=True, help="the most steps the run may train")
+    parser.add_argument("--encoder", required=True, choices=sorted(EVAL_STEPS_PER_50_EPISODES))
+    parser.add_argument("--episodes", type=int, default=50, help="evaluation episodes after training")
+    parser.add_argument("--batch-size", type=int, default=32)
+    parser.add_argument("--record", type=Path, help="write the choice, the measured step and the CPU here")
+    args = parser.parse_args(argv)
+    try:
+        step_s = seconds_per_step(args.train_log, args.from_step, args.to_step)
+        chosen = steps_within_budget(
+            args.seconds_left, step_s, args.to_step, args.max_steps, args.encoder, args.episodes, args.batch_size
+        )
+    except UserError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.record is not None:
+        from lerobot_dinov3.experiments.cells import write_json_atomic
+        from lerobot_dinov3.policy.precision import describe_machine
+
+        write_json_atomic(args.record, {**asdict(chosen), "machine": describe_machine()})
+    print(
+        f"{step_s:.2f} s/step from steps {args.from_step}-{args.to_step}: {chosen.steps} of at most "
+        f"{chosen.max_steps} steps fit, with {chosen.reserved_s / 60:.0f} of the {chosen.seconds_left / 60:.0f} "
+        "minutes left kept for restarting, evaluating and reporting",
+        file=sys.stderr,
+    )
+    print(chosen.steps)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,105 @@
+"""A recipe with a wall-clock budget: the step timed from lerobot-train's checkpoint lines, and the most steps
+that leave room for the evaluation. (That these lines are read from a real lerobot-train log is checked in
+test_experiments_grid.py's end-to-end grid.)"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from lerobot_dinov3.errors import UserError
+from lerobot_dinov3.experiments import time_budget
+from lerobot_dinov3.experiments.time_budget import seconds_per_step, steps_within_budget
+
+
+def checkpoint_line(clock: str, step: int) -> str:
+    return f"INFO 2026-12-23 {clock} ot_train.py:687 Checkpoint policy after step {step}\n"
+
+
+def write_log(path, *runs: list[tuple[str, int]]):
+    """One `=====` header per command, as run_logged writes them, then its checkpoint lines."""
+    text = ""
+    for n, run in enumerate(runs):
+        text += f"\n===== 2026-12-23 10:0{n}:00 $ lerobot-train --steps=40\n"
+        text += "INFO 2026-12-23 10:00:01 ot_train.py:641 step:10 smpl:320 loss:0.9 updt_s:2.9 data_s:0.1\n"
+        text += "".join(checkpoint_line(clock, step) for clock, step in run)
+    path.write_text(text)
+    return path
+
+
+def test_the_step_is_timed_between_two_checkpoints_of_one_run(tmp_path):
+    log = write_log(tmp_path / "train.log", [("10:01:00", 20), ("10:02:10", 40)])
+    assert seconds_per_step(log, 20, 40) == pytest.approx(70 / 20)
+    # The first segment run again from scratch: its own later pair is what counts.
+    log = write_log(tmp_path / "again.log", [("10:01:00", 20)], [("11:00:00", 20), ("11:00:40", 40)])
+    assert seconds_per_step(log, 20, 40) == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize(
+    "runs, message",
+    [
+        ([[("10:01:00", 20)], [("10:30:00", 40)]], "different lerobot-train runs"),  # resumed in between
+        ([[("10:01:00", 20)]], "found: [20]"),
+        ([[]], "found: none"),
+    ],
+)
+def test_a_step_that_cannot_be_timed_is_said_so(tmp_path, runs, message):
+    log = write_log(tmp_path / "train.log", *runs)
+    with pytest.raises(UserError, match=r"train\.log") as err:
+        seconds_per_step(log, 20, 40)
+    assert message in str(err.value)
+    with pytest.raises(UserError, match="cannot read"):
+        seconds_per_step(tmp_path / "missing.log", 20, 40)
+    with pytest.raises(UserError, match="0 < from < to"):
+        seconds_per_step(log, 40, 20)
+
+
+def test_the_budget_cuts_the_steps_and_keeps_room_to_evaluate():
+    # 2 s/step, 100 minutes left: 240 s of start-ups, 130 x 2 s of evaluation, 90% of the rest at 2 s a step.
+    chosen = steps_within_budget(6000, 2.0, done_steps=40, max_steps=5000, encoder="resnet18")
+    assert chosen.reserved_s == pytest.approx(240 + 260)
+    expected = 40 + int((6000 - 500) * 0.9 / 2.0)  # 2515, rounded down to a multiple of 20
+    assert chosen.steps == expected - expected % 20 == 2500
+    # Enough time: the recipe's own steps, not rounded.
+    assert steps_within_budget(6000, 2.0, 40, 1210, "resnet18").steps == 1210
+    # DINOv3's evaluation costs more steps; twice the episodes twice that; half the batch twice that.
+    dino = steps_within_budget(6000, 2.0, 40, 5000, "dinov3_vits16")
+    assert dino.reserved_s == pytest.approx(240 + 360) and dino.steps < chosen.steps
+    assert steps_within_budget(6000, 2.0, 40, 5000, "resnet18", episodes=100).reserved_s == pytest.approx(240 + 520)
+    assert steps_within_budget(6000, 2.0, 40, 5000, "resnet18", batch_size=16).reserved_s == pytest.approx(240 + 520)
+    # Nothing left: the steps already trained, never fewer.
+    assert steps_within_budget(100, 2.0, 40, 5000, "resnet18").steps == 40
+    assert steps_within_budget(-50, 2.0, 40, 5000, "resnet18").steps == 40
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"encoder": "vit_b"}, "unknown encoder 'vit_b'"),
+        ({"step_s": 0.0}, "a step of 0.0 s"),
+        ({"max_steps": 30}, "40 steps done of at most 30"),
+    ],
+)
+def test_bad_budget_input(kwargs, message):
+    args = {"seconds_left": 6000, "step_s": 2.0, "done_steps": 40, "max_steps": 1200, "encoder": "resnet18"}
+    with pytest.raises(UserError, match=message):
+        steps_within_budget(**{**args, **kwargs})
+
+
+def test_the_command_prints_the_steps_and_records_the_choice(tmp_path, capsys):
+    log = write_log(tmp_path / "train.log", [("10:01:00", 20), ("10:01:40", 40)])
+    record = tmp_path / "budget.json"
+    argv = [str(log), "--from-step", "20", "--to-step", "40", "--seconds-left", "2000", "--max-steps", "900",
+            "--encoder", "dinov3_vits16", "--record", str(record)]  # fmt: skip
+    assert time_budget.main(argv) == 0
+    out, err = capsys.readouterr()
+    saved = json.loads(record.read_text())
+    assert out == f"{saved['steps']}\n" and saved["max_steps"] == 900 and saved["seconds_per_step"] == 2.0
+    assert saved["steps"] == 660 and saved["machine"]  # which CPU the step was timed on
+    assert "2.00 s/step from steps 20-40" in err and f"{saved['steps']} of at most 900 steps fit" in err
+    # A log without the timed checkpoints: one line on stderr, exit 2, no record.
+    record.unlink()
+    assert time_budget.main([*argv[:2], "60", *argv[3:]]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.startswith("error: ") and err.count("\n") == 1 and not record.exists()
