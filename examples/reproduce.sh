@@ -139,7 +139,8 @@ elif (( BUDGET_MIN > 0 && STEPS > 2 * TIMED_TO )); then
   grid --steps "$TIMED_TO" --save-every "$TIMED_FROM" --train-only
   STEPS=$("$BIN/python" -m lerobot_dinov3.experiments.time_budget "$CELL/logs/train.log" \
     --from-step "$TIMED_FROM" --to-step "$TIMED_TO" --seconds-left "$(( BUDGET_MIN * 60 - ($(date +%s) - START) ))" \
-    --max-steps "$STEPS" --encoder "$ENCODER" --episodes "$EPISODES" --batch-size "$BATCH" --record "$BUDGET_FILE" \
+    --max-steps "$STEPS" --encoder "$ENCODER" --episodes "$EPISODES" --batch-size "$BATCH" ${EVAL_EVERY:+--eval-every "$EVAL_EVERY"} \
+    --record "$BUDGET_FILE" \
     2> >(tee -a "$LOG" >&2))
 fi
 

@@ -56,21 +56,31 @@ def test_a_step_that_cannot_be_timed_is_said_so(tmp_path, runs, message):
 
 
 def test_the_budget_cuts_the_steps_and_keeps_room_to_evaluate():
-    # 2 s/step, 100 minutes left: 240 s of start-ups, 130 x 2 s of evaluation, 90% of the rest at 2 s a step.
+    # 2 s/step, 100 minutes left: 240 s of start-ups and 150 x 2 s of evaluation kept; 90% of the rest trains.
     chosen = steps_within_budget(6000, 2.0, done_steps=40, max_steps=5000, encoder="resnet18")
-    assert chosen.reserved_s == pytest.approx(240 + 260)
-    expected = 40 + int((6000 - 500) * 0.9 / 2.0)  # 2515, rounded down to a multiple of 20
-    assert chosen.steps == expected - expected % 20 == 2500
+    assert chosen.reserved_s == pytest.approx(240 + 300) and chosen.evaluations == 1
+    most = 40 + int((6000 - 540) * 0.9 / 2.0)  # 2497, rounded down to a multiple of 20
+    assert chosen.steps == 2480 and most - 20 < chosen.steps <= most
     # Enough time: the recipe's own steps, not rounded.
     assert steps_within_budget(6000, 2.0, 40, 1210, "resnet18").steps == 1210
     # DINOv3's evaluation costs more steps; twice the episodes twice that; half the batch twice that.
     dino = steps_within_budget(6000, 2.0, 40, 5000, "dinov3_vits16")
     assert dino.reserved_s == pytest.approx(240 + 360) and dino.steps < chosen.steps
-    assert steps_within_budget(6000, 2.0, 40, 5000, "resnet18", episodes=100).reserved_s == pytest.approx(240 + 520)
-    assert steps_within_budget(6000, 2.0, 40, 5000, "resnet18", batch_size=16).reserved_s == pytest.approx(240 + 520)
+    assert steps_within_budget(6000, 2.0, 40, 5000, "resnet18", episodes=100).reserved_s == pytest.approx(240 + 600)
+    assert steps_within_budget(6000, 2.0, 40, 5000, "resnet18", batch_size=16).reserved_s == pytest.approx(240 + 600)
     # Nothing left: the steps already trained, never fewer.
     assert steps_within_budget(100, 2.0, 40, 5000, "resnet18").steps == 40
     assert steps_within_budget(-50, 2.0, 40, 5000, "resnet18").steps == 40
+
+
+def test_evaluations_along_the_run_are_kept_room_for():
+    """Every evaluation the run will make is reserved: 2020 steps would need a fifth (at 2020), so 2000 it is."""
+    chosen = steps_within_budget(6000, 2.0, 40, 5000, "resnet18", eval_every=500)
+    assert (chosen.steps, chosen.evaluations) == (2000, 4) and chosen.reserved_s == pytest.approx(240 + 4 * 300)
+    assert time_budget.evaluated_steps(2020, 500) == [500, 1000, 1500, 2000, 2020]
+    assert time_budget.evaluated_steps(2020, None) == [2020]
+    single = steps_within_budget(6000, 2.0, 40, 5000, "resnet18")
+    assert single.steps > chosen.steps
 
 
 @pytest.mark.parametrize(
@@ -79,6 +89,7 @@ def test_the_budget_cuts_the_steps_and_keeps_room_to_evaluate():
         ({"encoder": "vit_b"}, "unknown encoder 'vit_b'"),
         ({"step_s": 0.0}, "a step of 0.0 s"),
         ({"max_steps": 30}, "40 steps done of at most 30"),
+        ({"eval_every": 0}, "an evaluation every 0 steps"),
     ],
 )
 def test_bad_budget_input(kwargs, message):

@@ -7,9 +7,9 @@ log, and gives the run the most steps that still leave room for what follows: re
 evaluation and the report. The first segment is not thrown away; the run resumes from it.
 
 An evaluation's cost is counted in training steps of the same machine, because both are bound by the same
-cores: a 50-episode evaluation (DDIM-10, 10 envs at a time, episodes that fail run to the horizon) costs about
-90-110 batch-32 ResNet-18 steps and 140-150 DINOv3-S steps on the machines measured (docs/results/README.md);
-the figures below leave headroom above those.
+cores: a 50-episode evaluation (DDIM-10, 10 envs at a time) cost 90-145 batch-32 ResNet-18 steps and 140-150
+DINOv3-S steps on the machines measured (docs/results/README.md), the most where most episodes fail and run to
+the horizon; the figures below are at or above the most.
 
     python -m lerobot_dinov3.experiments.time_budget CELL_TRAIN_LOG --from-step 20 --to-step 40 \\
         --seconds-left 5400 --max-steps 1200 --encoder resnet18 --episodes 50 --batch-size 32 --record FILE
@@ -27,8 +27,8 @@ from pathlib import Path
 from lerobot_dinov3.errors import UserError
 
 # One 50-episode evaluation, in batch-32 training steps of the same machine.
-EVAL_STEPS_PER_50_EPISODES = {"resnet18": 130, "dinov3_vits16": 180}
-# Starting lerobot-train again to resume, lerobot-eval, and the report: interpreter and LeRobot start-ups,
+EVAL_STEPS_PER_50_EPISODES = {"resnet18": 150, "dinov3_vits16": 180}
+# Starting lerobot-train again to resume, the report, and each lerobot-eval: interpreter and LeRobot start-ups,
 # dataset and checkpoint loading, simulator builds.
 FIXED_OVERHEAD_S = 240.0
 # The machine's speed drifts within a run (seen: 15% over an hour on one machine); the rest of the run is
@@ -88,6 +88,13 @@ class BudgetedSteps:
     seconds_left: float  # of the budget, when the steps were chosen
     reserved_s: float  # of those, for restarting, evaluating and reporting
     done_steps: int  # trained when the steps were chosen
+    evaluations: int  # checkpoints the run evaluates, each counted in reserved_s
+
+
+def evaluated_steps(steps: int, eval_every: int | None) -> list[int]:
+    """The checkpoints a grid run of `steps` evaluates: every `eval_every` steps and always the last."""
+    every = eval_every or steps
+    return sorted(set(range(every, steps + 1, every)) | {steps})
 
 
 def steps_within_budget(
@@ -98,25 +105,48 @@ def steps_within_budget(
     encoder: str,
     episodes: int = 50,
     batch_size: int = 32,
+    eval_every: int | None = None,
 ) -> BudgetedSteps:
     """The most steps (at most `max_steps`, at least `done_steps`) whose remaining training, with the restart,
-    the evaluation and the report after it, fits in `seconds_left`. The evaluation's share scales with the
-    episodes and, since the measured step does, inversely with the batch (a smaller batch's step is cheaper
-    but not proportionally, so this errs towards reserving too much)."""
+    the evaluations (the final checkpoint's, and every `eval_every` steps' if given) and the report after it,
+    fits in `seconds_left`. An evaluation's share scales with the episodes and, since the measured step does,
+    inversely with the batch (a smaller batch's step is cheaper but not proportionally, so this errs towards
+    reserving too much)."""
     if encoder not in EVAL_STEPS_PER_50_EPISODES:
         raise UserError(f"unknown encoder {encoder!r}; valid: {', '.join(EVAL_STEPS_PER_50_EPISODES)}")
-    if step_s <= 0 or episodes < 0 or batch_size <= 0 or max_steps < done_steps:
+    if (
+        step_s <= 0
+        or episodes < 0
+        or batch_size <= 0
+        or max_steps < done_steps
+        or (eval_every is not None and eval_every <= 0)
+    ):
         raise UserError(
             f"cannot plan a budget from a step of {step_s} s, {episodes} episodes, batch {batch_size}, "
-            f"{done_steps} steps done of at most {max_steps}"
+            f"{done_steps} steps done of at most {max_steps}, an evaluation every {eval_every} steps"
         )
     eval_s = EVAL_STEPS_PER_50_EPISODES[encoder] * step_s * (episodes / 50) * (32 / batch_size)
-    reserved = FIXED_OVERHEAD_S + eval_s
-    more = int(max(seconds_left - reserved, 0.0) * SPEED_MARGIN / step_s)
-    steps = min(max_steps, done_steps + more)
-    if steps < max_steps:
-        steps = max(done_steps, steps - steps % STEP_MULTIPLE)
-    return BudgetedSteps(steps, max_steps, step_s, seconds_left, reserved, done_steps)
+
+    def reserved(steps: int) -> float:
+        return FIXED_OVERHEAD_S + eval_s * len(evaluated_steps(steps, eval_every))
+
+    def fits(steps: int) -> bool:
+        return (steps - done_steps) * step_s <= (seconds_left - reserved(steps)) * SPEED_MARGIN
+
+    # The recipe's own steps, or else the most multiple of STEP_MULTIPLE that fits (a few hundred candidates at
+    # most), or else no more than are done.
+    below = max_steps - (max_steps % STEP_MULTIPLE or STEP_MULTIPLE)
+    candidates = [max_steps, *range(below, done_steps, -STEP_MULTIPLE)]
+    chosen = next((steps for steps in candidates if fits(steps)), done_steps)
+    return BudgetedSteps(
+        chosen,
+        max_steps,
+        step_s,
+        seconds_left,
+        reserved(chosen),
+        done_steps,
+        len(evaluated_steps(chosen, eval_every)),
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -134,12 +164,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--encoder", required=True, choices=sorted(EVAL_STEPS_PER_50_EPISODES))
     parser.add_argument("--episodes", type=int, default=50, help="evaluation episodes after training")
     parser.add_argument("--batch-size", type=int, default=32)
+    parser.add_argument("--eval-every", type=int, help="the run also evaluates every N steps (default: the last only)")
     parser.add_argument("--record", type=Path, help="write the choice, the measured step and the CPU here")
     args = parser.parse_args(argv)
     try:
         step_s = seconds_per_step(args.train_log, args.from_step, args.to_step)
         chosen = steps_within_budget(
-            args.seconds_left, step_s, args.to_step, args.max_steps, args.encoder, args.episodes, args.batch_size
+            args.seconds_left,
+            step_s,
+            args.to_step,
+            args.max_steps,
+            args.encoder,
+            args.episodes,
+            args.batch_size,
+            args.eval_every,
         )
     except UserError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -152,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"{step_s:.2f} s/step from steps {args.from_step}-{args.to_step}: {chosen.steps} of at most "
         f"{chosen.max_steps} steps fit, with {chosen.reserved_s / 60:.0f} of the {chosen.seconds_left / 60:.0f} "
-        "minutes left kept for restarting, evaluating and reporting",
+        f"minutes left kept for restarting, {chosen.evaluations} evaluation(s) and the report",
         file=sys.stderr,
     )
     print(chosen.steps)
