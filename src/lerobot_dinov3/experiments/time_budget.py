@@ -7,9 +7,8 @@ log, and gives the run the most steps that still leave room for what follows: re
 evaluation and the report. The first segment is not thrown away; the run resumes from it.
 
 An evaluation's cost is counted in training steps of the same machine, because both are bound by the same
-cores: a 50-episode evaluation (DDIM-10, 10 envs at a time) cost 90-145 batch-32 ResNet-18 steps and 140-150
-DINOv3-S steps on the machines measured (docs/results/README.md), the most where most episodes fail and run to
-the horizon; the figures below are at or above the most.
+cores. It is largest where most episodes fail and run to the horizon, as early in a run; the figures below are
+at or above the largest measured (docs/results/README.md, "How the budget is kept").
 
     python -m lerobot_dinov3.experiments.time_budget CELL_TRAIN_LOG --from-step 20 --to-step 40 \\
         --seconds-left 5400 --max-steps 1200 --encoder resnet18 --episodes 50 --batch-size 32 --record FILE
@@ -31,8 +30,8 @@ EVAL_STEPS_PER_50_EPISODES = {"resnet18": 150, "dinov3_vits16": 180}
 # Starting lerobot-train again to resume, the report, and each lerobot-eval: interpreter and LeRobot start-ups,
 # dataset and checkpoint loading, simulator builds.
 FIXED_OVERHEAD_S = 240.0
-# The machine's speed drifts within a run (seen: 15% over an hour on one machine); the rest of the run is
-# planned at this fraction of the measured speed.
+# A shared machine's speed drifts within a run, so the rest of the run is planned at this fraction of the
+# speed measured at its start.
 SPEED_MARGIN = 0.9
 # Step counts are rounded down to a multiple of this, so that the recipe's checkpoint interval divides them.
 STEP_MULTIPLE = 20
