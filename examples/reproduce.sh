@@ -17,8 +17,9 @@
 # The budget (BUDGET_MIN, 120 minutes for this invocation, all stages) is kept by measuring, not assuming: after
 # the demos and the conversion, the run's first 40 steps are trained alone (grid --train-only) and the steps
 # between its checkpoints at 20 and 40 timed; the run then trains on to STEPS, or to fewer if STEPS would not
-# leave room for the evaluation (experiments/time_budget.py). The choice is recorded in
-# OUT_DIR/budget_<task>_<encoder>.json, and a re-run after an interruption trains to the recorded steps.
+# leave room for the evaluation (experiments/time_budget.py), in segments of a quarter of STEPS, each timed and
+# the steps planned again after it. The choice is recorded in OUT_DIR/budget_<task>_<encoder>.json, and a
+# re-run after an interruption trains to the recorded steps.
 #
 # Knobs (environment): DEMOS (200), DEMO_SEED (0), STEPS (the most steps: resnet18 1200, dinov3_vits16 2800),
 # BUDGET_MIN (120; 0: train all STEPS, however long it takes, e.g. to train a finished run further), BATCH (32),
@@ -135,13 +136,26 @@ if (( BUDGET_MIN > 0 )) && [ -f "$BUDGET_FILE" ]; then
 elif (( BUDGET_MIN > 0 && 10#$TRAINED > 0 )); then
   echo "$CELL trained before without a budget: training it to $STEPS steps" | tee -a "$LOG"
 elif (( BUDGET_MIN > 0 && STEPS > 2 * TIMED_TO )); then
+  MAX_STEPS=$STEPS
+  SEGMENT=$(( (STEPS / 4 + 19) / 20 * 20 ))
+  (( SEGMENT >= 200 )) || SEGMENT=200
+  plan() {  # STEPS: the most that fit what is left, timed from the training segment just run
+    STEPS=$("$BIN/python" -m lerobot_dinov3.experiments.time_budget "$CELL/logs/train.log" \
+      --seconds-left "$(( BUDGET_MIN * 60 - ($(date +%s) - START) ))" --max-steps "$MAX_STEPS" --encoder "$ENCODER" \
+      --episodes "$EPISODES" --batch-size "$BATCH" ${EVAL_EVERY:+--eval-every "$EVAL_EVERY"} \
+      --segment-steps "$SEGMENT" --record "$BUDGET_FILE" 2> >(tee -a "$LOG" >&2))
+  }
   stage "3/4 train the first $TIMED_TO steps, timing steps $TIMED_FROM-$TIMED_TO against the $BUDGET_MIN-minute budget"
   grid --steps "$TIMED_TO" --save-every "$TIMED_FROM" --train-only
-  STEPS=$("$BIN/python" -m lerobot_dinov3.experiments.time_budget "$CELL/logs/train.log" \
-    --from-step "$TIMED_FROM" --to-step "$TIMED_TO" --seconds-left "$(( BUDGET_MIN * 60 - ($(date +%s) - START) ))" \
-    --max-steps "$STEPS" --encoder "$ENCODER" --episodes "$EPISODES" --batch-size "$BATCH" ${EVAL_EVERY:+--eval-every "$EVAL_EVERY"} \
-    --record "$BUDGET_FILE" \
-    2> >(tee -a "$LOG" >&2))
+  plan
+  # The rest in segments of at most SEGMENT steps, each timed and the steps planned again after it: a machine
+  # that slows down mid-run (shared machines do) then trains fewer steps instead of running over. Each
+  # segment saves at least two checkpoints (every SEGMENT/2 steps and at its end) to be timed between.
+  for (( DONE_STEPS = TIMED_TO; STEPS - DONE_STEPS > SEGMENT; DONE_STEPS += SEGMENT )); do
+    stage "3/4 train to step $(( DONE_STEPS + SEGMENT )) of $STEPS, then time it and plan the rest again"
+    grid --steps "$(( DONE_STEPS + SEGMENT ))" --save-every "$(( SEGMENT / 2 ))" --train-only
+    plan
+  done
 fi
 
 EVAL_EVERY=${EVAL_EVERY:-$STEPS}
@@ -155,7 +169,8 @@ if [ -z "${SAVE_EVERY:-}" ]; then
 fi
 ARGS=("${TRAIN[@]}" "${TAIL[@]}")
 stage "3/4 train ($ENCODER, scratch, $STEPS steps at batch $BATCH, ${ARGS[*]//--train-arg=/}) and evaluate $EPISODES test episodes from seed 100000"
-grid --steps "$STEPS" --save-every "$SAVE_EVERY" --eval-every "$EVAL_EVERY" "${TAIL[@]}"
+# Only the last checkpoint keeps its optimizer state: a budgeted run leaves a checkpoint at every segment.
+grid --steps "$STEPS" --save-every "$SAVE_EVERY" --eval-every "$EVAL_EVERY" --prune-training-state "${TAIL[@]}"
 
 stage "4/4 report"
 "$BIN/lerobot-dinov3" report "$OUT" --out "$OUT/report"

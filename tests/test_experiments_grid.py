@@ -355,11 +355,11 @@ def test_killed_training_resumes_from_its_checkpoint(grid_runs):
     tail = [rates(resumed)[step] for step in range(SAVE_EVERY + 1, STEPS + 1)]
     assert tail == pytest.approx([peak * f for f in (0.854, 0.5, 0.146, 0.0)], rel=0.05, abs=1e-12), tail
     assert sorted(cell.checkpoints()) == [4, 8]
-    # A budgeted recipe times its steps from these lines; here the two checkpoints came from two runs.
+    # A budgeted recipe times its steps from these lines, per lerobot-train run: here one checkpoint each.
     log = cell.logs_dir / "train.log"
     assert [sorted(run) for run in time_budget.checkpoint_times(log)] == [[SAVE_EVERY], [STEPS]]
-    with pytest.raises(UserError, match="different lerobot-train runs"):
-        time_budget.seconds_per_step(log, SAVE_EVERY, STEPS)
+    with pytest.raises(UserError, match=rf"logged 1 checkpoint\(s\) \[{STEPS}\]"):
+        time_budget.newest_timing(log)
 
 
 @pytest.mark.slow

@@ -1,5 +1,5 @@
 """A recipe with a wall-clock budget: the step timed from lerobot-train's checkpoint lines, and the most steps
-that leave room for the evaluation. (That these lines are read from a real lerobot-train log is checked in
+that leave room for the training runs still to come and the evaluation. (That these lines are read from a real lerobot-train log is checked in
 test_experiments_grid.py's end-to-end grid.)"""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import pytest
 
 from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.experiments import time_budget
-from lerobot_dinov3.experiments.time_budget import seconds_per_step, steps_within_budget
+from lerobot_dinov3.experiments.time_budget import Timing, newest_timing, steps_within_budget
 
 
 def checkpoint_line(clock: str, step: int) -> str:
@@ -28,37 +28,39 @@ def write_log(path, *runs: list[tuple[str, int]]):
     return path
 
 
-def test_the_step_is_timed_between_two_checkpoints_of_one_run(tmp_path):
+def test_the_step_is_timed_over_the_newest_run(tmp_path):
     log = write_log(tmp_path / "train.log", [("10:01:00", 20), ("10:02:10", 40)])
-    assert seconds_per_step(log, 20, 40) == pytest.approx(70 / 20)
-    # The first segment run again from scratch: its own later pair is what counts.
-    log = write_log(tmp_path / "again.log", [("10:01:00", 20)], [("11:00:00", 20), ("11:00:40", 40)])
-    assert seconds_per_step(log, 20, 40) == pytest.approx(2.0)
+    assert newest_timing(log) == Timing(20, 40, pytest.approx(70 / 20))
+    # A later segment (resumed at 40, checkpoints every 100 and at its end): its first and last checkpoints.
+    log = write_log(
+        tmp_path / "segments.log",
+        [("10:01:00", 20), ("10:02:10", 40)],
+        [("10:10:00", 100), ("10:15:00", 200), ("10:17:00", 240)],
+    )
+    assert newest_timing(log) == Timing(100, 240, pytest.approx(420 / 140))
 
 
 @pytest.mark.parametrize(
     "runs, message",
     [
-        ([[("10:01:00", 20)], [("10:30:00", 40)]], "different lerobot-train runs"),  # resumed in between
-        ([[("10:01:00", 20)]], "found: [20]"),
-        ([[]], "found: none"),
+        ([[("10:01:00", 20), ("10:02:00", 40)], [("10:30:00", 60)]], "logged 1 checkpoint(s) [60]"),  # resumed
+        ([[]], "logged 0 checkpoint(s)"),
     ],
 )
 def test_a_step_that_cannot_be_timed_is_said_so(tmp_path, runs, message):
     log = write_log(tmp_path / "train.log", *runs)
     with pytest.raises(UserError, match=r"train\.log") as err:
-        seconds_per_step(log, 20, 40)
-    assert message in str(err.value)
+        newest_timing(log)
+    assert message in str(err.value) and "two or more" in str(err.value)
     with pytest.raises(UserError, match="cannot read"):
-        seconds_per_step(tmp_path / "missing.log", 20, 40)
-    with pytest.raises(UserError, match="0 < from < to"):
-        seconds_per_step(log, 40, 20)
+        newest_timing(tmp_path / "missing.log")
 
 
 def test_the_budget_cuts_the_steps_and_keeps_room_to_evaluate():
-    # 2 s/step, 100 minutes left: 240 s of start-ups and 150 x 2 s of evaluation kept; 90% of the rest trains.
+    # 2 s/step, 100 minutes left: 180 s for what follows, 60 s for the one training run left, 150 x 2 s of
+    # evaluation; 90% of the rest trains.
     chosen = steps_within_budget(6000, 2.0, done_steps=40, max_steps=5000, encoder="resnet18")
-    assert chosen.reserved_s == pytest.approx(240 + 300) and chosen.evaluations == 1
+    assert chosen.reserved_s == pytest.approx(180 + 60 + 300) and (chosen.evaluations, chosen.segments) == (1, 1)
     most = 40 + int((6000 - 540) * 0.9 / 2.0)  # 2497, rounded down to a multiple of 20
     assert chosen.steps == 2480 and most - 20 < chosen.steps <= most
     # Enough time: the recipe's own steps, not rounded.
@@ -68,9 +70,18 @@ def test_the_budget_cuts_the_steps_and_keeps_room_to_evaluate():
     assert dino.reserved_s == pytest.approx(240 + 360) and dino.steps < chosen.steps
     assert steps_within_budget(6000, 2.0, 40, 5000, "resnet18", episodes=100).reserved_s == pytest.approx(240 + 600)
     assert steps_within_budget(6000, 2.0, 40, 5000, "resnet18", batch_size=16).reserved_s == pytest.approx(240 + 600)
-    # Nothing left: the steps already trained, never fewer.
+    # Nothing left: the steps already trained, never fewer, and no training run to come.
     assert steps_within_budget(100, 2.0, 40, 5000, "resnet18").steps == 40
-    assert steps_within_budget(-50, 2.0, 40, 5000, "resnet18").steps == 40
+    nothing = steps_within_budget(-50, 2.0, 40, 5000, "resnet18")
+    assert (nothing.steps, nothing.segments) == (40, 0)
+
+
+def test_each_training_segment_to_come_is_kept_room_for():
+    # In segments of 500 steps: 2480 steps would be 5 more runs (60 s each), so fewer steps fit.
+    chosen = steps_within_budget(6000, 2.0, 40, 5000, "resnet18", segment_steps=500)
+    assert chosen.segments == -(-(chosen.steps - 40) // 500) == 5
+    assert chosen.reserved_s == pytest.approx(180 + 5 * 60 + 300) and chosen.steps == 2380
+    assert steps_within_budget(6000, 2.0, 40, 1210, "resnet18", segment_steps=500).segments == 3
 
 
 def test_evaluations_along_the_run_are_kept_room_for():
@@ -90,6 +101,7 @@ def test_evaluations_along_the_run_are_kept_room_for():
         ({"step_s": 0.0}, "a step of 0.0 s"),
         ({"max_steps": 30}, "40 steps done of at most 30"),
         ({"eval_every": 0}, "an evaluation every 0 steps"),
+        ({"segment_steps": 0}, "segments of 0 steps"),
     ],
 )
 def test_bad_budget_input(kwargs, message):
@@ -101,16 +113,19 @@ def test_bad_budget_input(kwargs, message):
 def test_the_command_prints_the_steps_and_records_the_choice(tmp_path, capsys):
     log = write_log(tmp_path / "train.log", [("10:01:00", 20), ("10:01:40", 40)])
     record = tmp_path / "budget.json"
-    argv = [str(log), "--from-step", "20", "--to-step", "40", "--seconds-left", "2000", "--max-steps", "900",
-            "--encoder", "dinov3_vits16", "--record", str(record)]  # fmt: skip
+    argv = [str(log), "--seconds-left", "2000", "--max-steps", "900", "--encoder", "dinov3_vits16",
+            "--segment-steps", "300", "--record", str(record)]  # fmt: skip
     assert time_budget.main(argv) == 0
     out, err = capsys.readouterr()
     saved = json.loads(record.read_text())
     assert out == f"{saved['steps']}\n" and saved["max_steps"] == 900 and saved["seconds_per_step"] == 2.0
-    assert saved["steps"] == 660 and saved["machine"]  # which CPU the step was timed on
-    assert "2.00 s/step from steps 20-40" in err and f"{saved['steps']} of at most 900 steps fit" in err
-    # A log without the timed checkpoints: one line on stderr, exit 2, no record.
+    assert saved["timed_steps"] == [20, 40] and saved["done_steps"] == 40 and saved["machine"]  # which CPU
+    # 2000 s: 180 + 360 of evaluation + 60 per run of 300 steps; 90% of the rest at 2 s a step.
+    assert saved["steps"] == 640 and saved["segments"] == 2 and saved["reserved_s"] == pytest.approx(660)
+    assert "2.00 s/step over steps 20-40" in err and "640 of at most 900 steps fit" in err and "2 more" in err
+    # A log whose newest run cannot be timed: one line on stderr, exit 2, no record.
     record.unlink()
-    assert time_budget.main([*argv[:2], "60", *argv[3:]]) == 2
+    write_log(log, [("10:01:00", 20), ("10:01:40", 40)], [("10:05:00", 60)])
+    assert time_budget.main(argv) == 2
     out, err = capsys.readouterr()
     assert out == "" and err.startswith("error: ") and err.count("\n") == 1 and not record.exists()

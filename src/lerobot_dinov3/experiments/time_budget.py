@@ -1,17 +1,19 @@
 """How many training steps fit a wall-clock budget on this machine, measured, not assumed.
 
 The CPUs this package runs on differ several-fold in fp32 speed, so a fixed step count that fits two hours on
-one machine takes four on another. A recipe with a budget instead trains a short first segment of the real run
-(`lerobot-dinov3 grid --train-only`), times the steps between two of its checkpoints from lerobot-train's own
-log, and gives the run the most steps that still leave room for what follows: restarting lerobot-train, the
-evaluation and the report. The first segment is not thrown away; the run resumes from it.
+one machine takes four on another; and a shared machine's speed drifts within a run. A recipe with a budget
+therefore trains in segments (`lerobot-dinov3 grid --train-only`, each resuming from the last), times the
+newest segment's steps between its first and last checkpoints from lerobot-train's own log, and after each
+segment gives the run the most steps that still leave room for what follows: the remaining restarts of
+lerobot-train, the evaluation and the report. A machine that slows down mid-run then trains fewer steps
+instead of running over.
 
 An evaluation's cost is counted in training steps of the same machine, because both are bound by the same
 cores. It is largest where most episodes fail and run to the horizon, as early in a run; the figures below are
 at or above the largest measured (docs/results/README.md, "How the budget is kept").
 
-    python -m lerobot_dinov3.experiments.time_budget CELL_TRAIN_LOG --from-step 20 --to-step 40 \\
-        --seconds-left 5400 --max-steps 1200 --encoder resnet18 --episodes 50 --batch-size 32 --record FILE
+    python -m lerobot_dinov3.experiments.time_budget CELL/logs/train.log --seconds-left 5400 --max-steps 1200 \
+        --encoder resnet18 --episodes 50 --batch-size 32 --segment-steps 300 --record FILE
 """
 
 from __future__ import annotations
@@ -27,9 +29,10 @@ from lerobot_dinov3.errors import UserError
 
 # One 50-episode evaluation, in batch-32 training steps of the same machine.
 EVAL_STEPS_PER_50_EPISODES = {"resnet18": 150, "dinov3_vits16": 180}
-# Starting lerobot-train again to resume, the report, and each lerobot-eval: interpreter and LeRobot start-ups,
-# dataset and checkpoint loading, simulator builds.
-FIXED_OVERHEAD_S = 240.0
+# What follows the training once, and each further segment: interpreter and LeRobot start-ups, dataset and
+# checkpoint loading, simulator builds (lerobot-eval), the report.
+FIXED_OVERHEAD_S = 180.0
+RESTART_S = 60.0
 # A shared machine's speed drifts within a run, so the rest of the run is planned at this fraction of the
 # speed measured at its start.
 SPEED_MARGIN = 0.9
@@ -54,29 +57,27 @@ def checkpoint_times(train_log: Path) -> list[dict[int, float]]:
     return runs
 
 
-def seconds_per_step(train_log: Path, from_step: int, to_step: int) -> float:
-    """The wall-clock seconds per step between two checkpoints of one lerobot-train run (data loading and
-    logging included, the first steps' warm-up excluded)."""
-    if not 0 < from_step < to_step:
-        raise UserError(f"the timed steps must satisfy 0 < from < to, got {from_step} and {to_step}")
+@dataclass(frozen=True)
+class Timing:
+    first_step: int  # the newest run's first checkpoint
+    last_step: int  # and its last: the steps trained
+    seconds_per_step: float
+
+
+def newest_timing(train_log: Path) -> Timing:
+    """The wall-clock seconds per step between the first and last checkpoints of the newest lerobot-train run
+    in the log (data loading, logging and saving included, its start-up excluded)."""
     runs = checkpoint_times(train_log)
-    timed = [run for run in runs if from_step in run and to_step in run]
-    if not timed:
-        found = sorted({step for run in runs for step in run})
-        apart = {from_step, to_step} <= set(found)
+    if not runs or len(runs[-1]) < 2:
+        found = sorted(runs[-1]) if runs else []
         raise UserError(
-            f"{train_log}: "
-            + (
-                f"checkpoints {from_step} and {to_step} were written by different lerobot-train runs (resumed in "
-                "between), so the time between them is not the steps'; train the first segment again in one go"
-                if apart
-                else f"no 'Checkpoint policy after step N' line for both steps {from_step} and {to_step} "
-                f"(found: {found or 'none'})"
-            )
+            f"{train_log}: the newest lerobot-train run logged {len(found)} checkpoint(s) {found or ''}, so its "
+            "steps cannot be timed: expected two or more ('Checkpoint policy after step N' lines) in one run"
         )
-    times = timed[-1]
+    times = runs[-1]
+    first, last = min(times), max(times)
     # Timestamps have one-second resolution: a step can never be measured as free.
-    return max(times[to_step] - times[from_step], 1.0) / (to_step - from_step)
+    return Timing(first, last, max(times[last] - times[first], 1.0) / (last - first))
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,7 @@ class BudgetedSteps:
     reserved_s: float  # of those, for restarting, evaluating and reporting
     done_steps: int  # trained when the steps were chosen
     evaluations: int  # checkpoints the run evaluates, each counted in reserved_s
+    segments: int  # lerobot-train runs still to come, each counted in reserved_s
 
 
 def evaluated_steps(steps: int, eval_every: int | None) -> list[int]:
@@ -105,12 +107,13 @@ def steps_within_budget(
     episodes: int = 50,
     batch_size: int = 32,
     eval_every: int | None = None,
+    segment_steps: int | None = None,
 ) -> BudgetedSteps:
-    """The most steps (at most `max_steps`, at least `done_steps`) whose remaining training, with the restart,
-    the evaluations (the final checkpoint's, and every `eval_every` steps' if given) and the report after it,
-    fits in `seconds_left`. An evaluation's share scales with the episodes and, since the measured step does,
-    inversely with the batch (a smaller batch's step is cheaper but not proportionally, so this errs towards
-    reserving too much)."""
+    """The most steps (at most `max_steps`, at least `done_steps`) whose remaining training, in segments of at
+    most `segment_steps` (one if None), with the evaluations (the final checkpoint's, and every `eval_every`
+    steps' if given) and the report after it, fits in `seconds_left`. An evaluation's share scales with the
+    episodes and, since the measured step does, inversely with the batch (a smaller batch's step is cheaper but
+    not proportionally, so this errs towards reserving too much)."""
     if encoder not in EVAL_STEPS_PER_50_EPISODES:
         raise UserError(f"unknown encoder {encoder!r}; valid: {', '.join(EVAL_STEPS_PER_50_EPISODES)}")
     if (
@@ -119,15 +122,20 @@ def steps_within_budget(
         or batch_size <= 0
         or max_steps < done_steps
         or (eval_every is not None and eval_every <= 0)
+        or (segment_steps is not None and segment_steps <= 0)
     ):
         raise UserError(
             f"cannot plan a budget from a step of {step_s} s, {episodes} episodes, batch {batch_size}, "
-            f"{done_steps} steps done of at most {max_steps}, an evaluation every {eval_every} steps"
+            f"{done_steps} steps done of at most {max_steps}, an evaluation every {eval_every} steps, "
+            f"segments of {segment_steps} steps"
         )
     eval_s = EVAL_STEPS_PER_50_EPISODES[encoder] * step_s * (episodes / 50) * (32 / batch_size)
 
+    def segments(steps: int) -> int:
+        return -(-(steps - done_steps) // (segment_steps or max(steps - done_steps, 1)))
+
     def reserved(steps: int) -> float:
-        return FIXED_OVERHEAD_S + eval_s * len(evaluated_steps(steps, eval_every))
+        return FIXED_OVERHEAD_S + RESTART_S * segments(steps) + eval_s * len(evaluated_steps(steps, eval_every))
 
     def fits(steps: int) -> bool:
         return (steps - done_steps) * step_s <= (seconds_left - reserved(steps)) * SPEED_MARGIN
@@ -145,6 +153,7 @@ def steps_within_budget(
         reserved(chosen),
         done_steps,
         len(evaluated_steps(chosen, eval_every)),
+        segments(chosen),
     )
 
 
@@ -152,31 +161,31 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m lerobot_dinov3.experiments.time_budget",
         description="Print the total training steps that fit the rest of a wall-clock budget, timed from the "
-        "checkpoints a first segment of the run logged (how the choice was made goes to stderr); optionally "
+        "newest lerobot-train run in a cell's train log (how the choice was made goes to stderr); optionally "
         "record the choice as JSON.",
     )
     parser.add_argument("train_log", type=Path, help="the cell's logs/train.log")
-    parser.add_argument("--from-step", type=int, required=True, help="first timed checkpoint")
-    parser.add_argument("--to-step", type=int, required=True, help="last timed checkpoint: the steps done")
     parser.add_argument("--seconds-left", type=float, required=True, help="what is left of the budget now")
     parser.add_argument("--max-steps", type=int, required=True, help="the most steps the run may train")
     parser.add_argument("--encoder", required=True, choices=sorted(EVAL_STEPS_PER_50_EPISODES))
     parser.add_argument("--episodes", type=int, default=50, help="evaluation episodes after training")
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--eval-every", type=int, help="the run also evaluates every N steps (default: the last only)")
+    parser.add_argument("--segment-steps", type=int, help="the rest is trained in runs of at most N steps")
     parser.add_argument("--record", type=Path, help="write the choice, the measured step and the CPU here")
     args = parser.parse_args(argv)
     try:
-        step_s = seconds_per_step(args.train_log, args.from_step, args.to_step)
+        timing = newest_timing(args.train_log)
         chosen = steps_within_budget(
             args.seconds_left,
-            step_s,
-            args.to_step,
+            timing.seconds_per_step,
+            timing.last_step,
             args.max_steps,
             args.encoder,
             args.episodes,
             args.batch_size,
             args.eval_every,
+            args.segment_steps,
         )
     except UserError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -185,11 +194,13 @@ def main(argv: list[str] | None = None) -> int:
         from lerobot_dinov3.experiments.cells import write_json_atomic
         from lerobot_dinov3.policy.precision import describe_machine
 
-        write_json_atomic(args.record, {**asdict(chosen), "machine": describe_machine()})
+        timed = [timing.first_step, timing.last_step]
+        write_json_atomic(args.record, {**asdict(chosen), "timed_steps": timed, "machine": describe_machine()})
     print(
-        f"{step_s:.2f} s/step from steps {args.from_step}-{args.to_step}: {chosen.steps} of at most "
-        f"{chosen.max_steps} steps fit, with {chosen.reserved_s / 60:.0f} of the {chosen.seconds_left / 60:.0f} "
-        f"minutes left kept for restarting, {chosen.evaluations} evaluation(s) and the report",
+        f"{timing.seconds_per_step:.2f} s/step over steps {timing.first_step}-{timing.last_step}: {chosen.steps} "
+        f"of at most {chosen.max_steps} steps fit, with {chosen.reserved_s / 60:.0f} of the "
+        f"{chosen.seconds_left / 60:.0f} minutes left kept for {chosen.segments} more training run(s), "
+        f"{chosen.evaluations} evaluation(s) and the report",
         file=sys.stderr,
     )
     print(chosen.steps)
