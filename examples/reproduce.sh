@@ -150,8 +150,10 @@ elif (( BUDGET_MIN > 0 && STEPS > 2 * TIMED_TO )); then
   plan
   # The rest in segments of at most SEGMENT steps, each timed and the steps planned again after it: a machine
   # that slows down mid-run (shared machines do) then trains fewer steps instead of running over. Each
-  # segment saves at least two checkpoints (every SEGMENT/2 steps and at its end) to be timed between.
-  for (( DONE_STEPS = TIMED_TO; STEPS - DONE_STEPS > SEGMENT; DONE_STEPS += SEGMENT )); do
+  # segment saves at least two checkpoints (every SEGMENT/2 steps and at its end) to be timed between. A
+  # decaying tail is the schedule of the last run only, so that run is left the whole tail.
+  for (( DONE_STEPS = TIMED_TO; STEPS - DONE_STEPS > SEGMENT && STEPS - DONE_STEPS - SEGMENT >= LR_DECAY_STEPS;
+         DONE_STEPS += SEGMENT )); do
     stage "3/4 train to step $(( DONE_STEPS + SEGMENT )) of $STEPS, then time it and plan the rest again"
     grid --steps "$(( DONE_STEPS + SEGMENT ))" --save-every "$(( SEGMENT / 2 ))" --train-only
     plan
