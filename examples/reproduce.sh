@@ -155,7 +155,10 @@ elif (( BUDGET_MIN > 0 && STEPS > 2 * TIMED_TO )); then
   for (( DONE_STEPS = TIMED_TO; STEPS - DONE_STEPS > SEGMENT && STEPS - DONE_STEPS - SEGMENT >= LR_DECAY_STEPS;
          DONE_STEPS += SEGMENT )); do
     stage "3/4 train to step $(( DONE_STEPS + SEGMENT )) of $STEPS, then time it and plan the rest again"
-    grid --steps "$(( DONE_STEPS + SEGMENT ))" --save-every "$(( SEGMENT / 2 ))" --train-only
+    # With EVAL_EVERY the checkpoints it evaluates must exist: save at a divisor of both.
+    SEGMENT_SAVE=$(( SEGMENT / 2 ))
+    for (( a = SEGMENT_SAVE, b = ${EVAL_EVERY:-SEGMENT_SAVE}; b > 0; t = b, b = a % b, a = t )); do :; done
+    grid --steps "$(( DONE_STEPS + SEGMENT ))" --save-every "$a" --train-only
     plan
   done
 fi
