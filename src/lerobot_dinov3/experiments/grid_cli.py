@@ -4,13 +4,15 @@ Each cell runs the real console scripts as subprocesses, exactly what a user wou
 
     lerobot-train --config_path=configs/<task>_<encoder>_<regime>.json --dataset.root=... --output_dir=CELL/train
     lerobot-eval  --policy.path=CELL/train/checkpoints/<N>/pretrained_model --seed=100000 ...   (test rows)
-    lerobot-eval  ... --env.init_states_path=<dataset root> --seed=0 ...                        (train rows)
+    lerobot-eval  ... --env.init_states_path=<dataset root> --seed=0 ...    (train rows; Push-T: --seed=0 alone)
 
 so a grid result is a LeRobot result, not a re-implementation of one. Resumable at three levels:
 a cell with done.json is skipped; an interrupted training resumes from its last complete checkpoint
 (`lerobot-train --resume=true --config_path=<ckpt>/pretrained_model/train_config.json`); an evaluation
 with eval_info.json is not redone. A frozen/finetune cell whose pretrained weights cannot be loaded is
-recorded as `weights_unavailable` (status.json + the summary line), and the grid moves on.
+recorded as `weights_unavailable` (status.json + the summary line); the grid moves on to the other cells and
+exits non-zero, saying how to make the weights loadable. `--seeds 0,1,2` trains each cell once per seed, in
+CELL/seed<k>/. Each evaluation leaves a provenance.json beside its eval_info.json (provenance.py).
 
 Cells run one after another here (`--launcher local`), or each as its own submitit job on a SLURM cluster
 or as concurrent local jobs (`--launcher slurm|submitit-local`, see grid_jobs.py); each cell can train on
@@ -32,7 +34,7 @@ from lerobot_dinov3.atomic_output import sigterm_as_interrupt
 from lerobot_dinov3.cli_args import add_repeatable
 from lerobot_dinov3.experiments import study
 from lerobot_dinov3.experiments.cells import DONE, FAILED, NOT_RUN, WEIGHTS_UNAVAILABLE
-from lerobot_dinov3.experiments.grid_plan import find_scripts, make_plan, print_plan
+from lerobot_dinov3.experiments.grid_plan import find_scripts, make_plan, print_plan, processes_note
 from lerobot_dinov3.experiments.grid_runner import BUSY, TRAINED, Progress, run_locked_cell, write_manifest
 
 
@@ -48,7 +50,17 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument("--tasks", default=",".join(study.TASKS), help="comma list of %(default)s")
     parser.add_argument("--encoders", default="dinov3_vits16,resnet18", help="comma list (default %(default)s)")
-    parser.add_argument("--regimes", default=",".join(study.REGIMES), help="comma list (default %(default)s)")
+    parser.add_argument(
+        "--recipe",
+        choices=study.RECIPES,
+        default="study",
+        help="which configs the cells train with: `study` (the paper's appendix, configs/<task>_<encoder>_<regime>"
+        ".json) or `cpu` (the CPU recipe from scratch, configs/cpu/<task>_<encoder>.json, its steps and "
+        "checkpoint interval read from the file unless given); default %(default)s",
+    )
+    parser.add_argument(
+        "--regimes", help=f"comma list (default {','.join(study.REGIMES)}; with --recipe cpu only scratch)"
+    )
     parser.add_argument("--out", type=Path, metavar="RUNS_DIR", help="where the cells are written (required)")
     add_repeatable(parser, "--dataset", "TASK=ROOT", "converted dataset of a task, e.g. lift=data/lift_ph_abs")
     parser.add_argument(
@@ -61,7 +73,23 @@ def add_arguments(parser) -> None:
     budget.add_argument("--steps", type=int, help="training steps per cell (default: --epochs 100)")
     budget.add_argument("--epochs", type=float, help=f"train this many epochs of each dataset (default {study.EPOCHS})")
     parser.add_argument(
-        "--batch-size", type=int, default=study.BATCH_SIZE, help="default %(default)s (16 x 2 accumulation)"
+        "--batch-size",
+        type=int,
+        default=study.BATCH_SIZE,
+        help="samples per optimizer step, over all --processes (default %(default)s: 16 x 2 accumulation)",
+    )
+    parser.add_argument(
+        "--seeds",
+        metavar="K,...",
+        help="train each cell once per training seed (lerobot-train --seed=K), each in CELL/seed<K>/; "
+        "default: once, with the config's seed, in CELL/",
+    )
+    parser.add_argument(
+        "--budget-min",
+        type=float,
+        metavar="N",
+        help="train each cell the most steps (at most --steps or the recipe's) whose training and evaluation fit "
+        "N minutes on this machine, timed as it trains (grid_budget.py); recorded in the cell's budget.json",
     )
     parser.add_argument("--save-every", type=int, help="checkpoint interval in steps (default: a fifth of the steps)")
     parser.add_argument(
@@ -74,7 +102,8 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--train-episodes",
         type=int,
-        help="train rollouts per checkpoint (default: --eval-episodes, at most one per stored initial state)",
+        help="train rollouts per checkpoint (default: robomimic --eval-episodes, at most one per stored initial "
+        "state; Push-T 6, seeds 0..5, as Diffusion Policy)",
     )
     parser.add_argument("--splits", default="test,train", help="which rows to evaluate (default %(default)s)")
     parser.add_argument(
@@ -103,14 +132,16 @@ def add_arguments(parser) -> None:
         help="when a cell is done, delete the optimizer/scheduler/RNG state of all but its final "
         "checkpoint (about 2/3 of each checkpoint; only the latest is ever resumed from)",
     )
-    parser.add_argument("--config-dir", type=Path, help="use these <task>_<encoder>_<regime>.json files instead")
+    parser.add_argument(
+        "--config-dir", type=Path, help="read the recipe's files from this directory instead (same file names)"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument(
         "--processes",
         type=int,
         default=1,
-        help="train each cell on N processes (accelerate launch, DDP: one per GPU; gloo on CPU); "
-        "the batch size is per process",
+        help="train each cell on N processes (accelerate launch, DDP: one per GPU; gloo on CPU); each process "
+        "takes --batch-size / N, so the steps and epochs are those of one process",
     )
     parser.add_argument(
         "--train-exit-grace",
@@ -149,6 +180,9 @@ def run(args) -> int:
             print(grid_jobs.sbatch_script(plan, args))
         return 0
 
+    note = processes_note(plan)
+    if note:
+        print(note, flush=True)
     plan.runs_dir.mkdir(parents=True, exist_ok=True)
     write_manifest(plan)
     # A SIGTERM (e.g. a job scheduler) unwinds like Ctrl-C: the running child is terminated, and the
@@ -188,5 +222,19 @@ def run(args) -> int:
     for key in (WEIGHTS_UNAVAILABLE, FAILED):
         if outcomes.get(key):
             print(f"grid: {key.replace('_', ' ')}: {', '.join(outcomes[key])} (reason in each cell's status.json)")
-    unfinished = set(outcomes) - {DONE, TRAINED, "skipped", WEIGHTS_UNAVAILABLE}
+    if outcomes.get(WEIGHTS_UNAVAILABLE):
+        print(weights_fix(plan, outcomes[WEIGHTS_UNAVAILABLE]))
+    unfinished = set(outcomes) - {DONE, TRAINED, "skipped"}
     return 1 if unfinished else 0
+
+
+def weights_fix(plan, names: list[str]) -> str:
+    """How to make the pretrained weights of the `weights_unavailable` cells loadable, then run the grid again."""
+    encoders = sorted({cell.encoder for cell in plan.cells if cell.name in names})
+    sources = ", ".join(f"{e}: {plan.pretrained[e]}" for e in encoders)
+    return (
+        f"grid: the pretrained weights of those cells did not load ({sources}). For the gated DINOv3 repo, accept "
+        "its licence on its Hub page and log in (`hf auth login`, or set HF_TOKEN); offline, or for other weights, "
+        "pass a local copy with --pretrained ENCODER=DIR. Then run the same grid command again: finished cells "
+        "are skipped"
+    )

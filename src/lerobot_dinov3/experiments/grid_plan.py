@@ -25,6 +25,16 @@ def _comma_list(value: str, valid, what: str) -> list[str]:
     return list(dict.fromkeys(items))
 
 
+def _seeds(value: str | None) -> list[int] | None:
+    """`--seeds 0,1,2`: the training seeds, each cell trained once per seed (None: once, with its config's seed)."""
+    if value is None:
+        return None
+    items = [v.strip() for v in value.split(",") if v.strip()]
+    if not items or not all(v.isdigit() for v in items):
+        raise UserError(f"--seeds expects a comma list of non-negative integers (e.g. 0,1,2), got {value!r}")
+    return list(dict.fromkeys(int(v) for v in items))
+
+
 def _pairs(values: list[str], valid, what: str) -> dict[str, str]:
     out = {}
     for value in values:
@@ -88,7 +98,7 @@ def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInf
                 f"{task}: {states_path} holds {states[0].shape[0]}-value states, but {task} states "
                 f"have {width}; is it a {task} dataset?"
             )
-    elif need_init_states:
+    elif need_init_states and spec.env_type != "pusht_dp":  # DP's Push-T train rows are seeds, not states
         raise UserError(
             f"{task}: {root} has no meta/init_states.npz, needed for the train rows (rollouts from "
             "the dataset's initial states); re-convert it with `lerobot-dinov3 convert`, or pass "
@@ -111,6 +121,29 @@ class Plan:
     args: object
     config_dir: Path
     scripts: dict[str, str] = field(default_factory=dict)
+
+    def config_path(self, cell: Cell) -> Path:
+        return self.config_dir / recipe_config_name(self.args.recipe, cell.task, cell.encoder, cell.regime)
+
+    @property
+    def process_batch(self) -> int:
+        """lerobot-train's --batch_size: one process's share of --batch-size (LeRobot's effective batch is
+        batch_size x processes, and the steps are planned for --batch-size), so N processes train the
+        same samples in the same steps as one."""
+        return self.args.batch_size // self.args.processes
+
+
+def recipe_config_name(recipe: str, task: str, encoder: str, regime: str) -> str:
+    return study.cpu_config_name(task, encoder) if recipe == "cpu" else study.config_name(task, encoder, regime)
+
+
+def _recipe_defaults(path: Path) -> tuple[int, int]:
+    """The steps and checkpoint interval a recipe's config file trains with."""
+    try:
+        config = json.loads(path.read_text())
+        return int(config["steps"]), int(config["save_freq"])
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise UserError(f"{path}: cannot read the recipe's 'steps' and 'save_freq' ({e})") from None
 
 
 def _script(name: str) -> str:
@@ -135,12 +168,23 @@ def make_plan(args) -> Plan:
         raise UserError("--out RUNS_DIR is required (or --status RUNS_DIR to see where a grid stands)")
     if args.processes < 1:
         raise UserError(f"--processes must be positive, got {args.processes}")
+    if args.batch_size is not None and args.batch_size > 0 and args.batch_size % args.processes:
+        raise UserError(
+            f"--batch-size {args.batch_size} does not divide over --processes {args.processes}; pass a "
+            "--batch-size that is a multiple of --processes (it is the effective batch, split over the processes)"
+        )
+    if args.budget_min is not None and not args.budget_min > 0:
+        raise UserError(f"--budget-min must be a positive number of minutes, got {args.budget_min}")
     if not args.train_exit_grace >= 0:
         raise UserError(f"--train-exit-grace must be 0 or more seconds, got {args.train_exit_grace}")
 
     tasks = _comma_list(args.tasks, list(study.TASKS), "task")
     encoders = _comma_list(args.encoders, study.ENCODERS, "encoder")
-    regimes = _comma_list(args.regimes, study.REGIMES, "regime")
+    regimes = _comma_list(
+        args.regimes or ("scratch" if args.recipe == "cpu" else ",".join(study.REGIMES)), study.REGIMES, "regime"
+    )
+    if args.recipe == "cpu" and regimes != ["scratch"]:
+        raise UserError(f"--recipe cpu trains from scratch only; got --regimes {args.regimes}")
     splits = _comma_list(args.splits, study.SPLITS, "split")
     pretrained = {**study.PRETRAINED_SOURCES, **_pairs(args.pretrained, study.ENCODERS, "pretrained")}
     for name, value in (
@@ -168,11 +212,37 @@ def make_plan(args) -> Plan:
         raise UserError(f"no dataset for {', '.join(missing)}{where}; pass --dataset TASK=ROOT or --datasets-dir DIR")
     datasets = {t: inspect_dataset(t, roots[t].resolve(), "train" in splits) for t in tasks}
 
+    config_dir = (args.config_dir or CONFIG_DIR / (study.CPU_RECIPE_DIR if args.recipe == "cpu" else "")).resolve()
+    for task in tasks:
+        for encoder in encoders:
+            for regime in regimes:
+                path = config_dir / recipe_config_name(args.recipe, task, encoder, regime)
+                if not path.is_file():
+                    raise UserError(f"config {path} not found")
+    recipe = {}  # the cpu recipe's steps and checkpoint interval per task, from its files
+    if args.recipe == "cpu" and not args.epochs:
+        for task in tasks:
+            found = {_recipe_defaults(config_dir / study.cpu_config_name(task, e)) for e in encoders}
+            if len(found) > 1 and not (args.steps and args.save_every):
+                raise UserError(
+                    f"{task}: the cpu recipe trains {', '.join(encoders)} for different steps "
+                    f"({sorted(found)}); run one encoder per call, or pass --steps and --save-every"
+                )
+            recipe[task] = found.pop()
+
     steps, save_every, eval_steps, episodes = {}, {}, {}, {}
     for task in tasks:
         ds = datasets[task]
-        n = args.steps or study.steps_for_epochs(args.epochs or study.EPOCHS, ds.episodes, ds.frames, args.batch_size)
-        save = args.save_every or max(1, math.ceil(n * study.CHECKPOINT_EVERY_EPOCHS / study.EPOCHS))
+        n = args.steps or (
+            recipe[task][0]
+            if task in recipe
+            else study.steps_for_epochs(args.epochs or study.EPOCHS, ds.episodes, ds.frames, args.batch_size)
+        )
+        save = args.save_every or (
+            min(recipe[task][1], n)
+            if task in recipe and not args.steps
+            else max(1, math.ceil(n * study.CHECKPOINT_EVERY_EPOCHS / study.EPOCHS))
+        )
         every = args.eval_every or save
         if every % save:
             raise UserError(
@@ -182,19 +252,17 @@ def make_plan(args) -> Plan:
         steps[task], save_every[task] = n, save
         eval_steps[task] = sorted({s for s in range(every, n + 1, every)} | {n})
         episodes[(task, "test")] = args.eval_episodes
-        # One rollout per stored initial state at most: more would repeat the same starts.
-        wanted = args.train_episodes or args.eval_episodes
-        episodes[(task, "train")] = min(wanted, ds.init_states) if ds.init_states else wanted
+        if study.TASKS[task].env_type == "pusht_dp":
+            # Diffusion Policy's Push-T train rows: seeds 0.. (n_train 6), never a repeated start.
+            episodes[(task, "train")] = args.train_episodes or study.PUSHT_TRAIN_EPISODES
+        else:
+            # One rollout per stored initial state at most: more would repeat the same starts.
+            wanted = args.train_episodes or args.eval_episodes
+            episodes[(task, "train")] = min(wanted, ds.init_states) if ds.init_states else wanted
 
-    config_dir = (args.config_dir or CONFIG_DIR).resolve()
-    for task in tasks:
-        for encoder in encoders:
-            for regime in regimes:
-                path = config_dir / study.config_name(task, encoder, regime)
-                if not path.is_file():
-                    raise UserError(f"config {path} not found")
     runs_dir = args.out.resolve()
-    cells = [Cell(runs_dir, t, e, r) for t in tasks for e in encoders for r in regimes]
+    seeds = _seeds(args.seeds) or [None]
+    cells = [Cell(runs_dir, t, e, r, seed) for t in tasks for e in encoders for r in regimes for seed in seeds]
     return Plan(
         runs_dir, cells, datasets, steps, save_every, eval_steps, splits, episodes, pretrained, args, config_dir
     )
@@ -249,15 +317,17 @@ def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]
             + decay_tail_on_resume(plan.args.train_arg)
         )
     cmd += [
-        f"--config_path={plan.config_dir / study.config_name(cell.task, cell.encoder, cell.regime)}",
+        f"--config_path={plan.config_path(cell)}",
         f"--dataset.root={ds.root}",
         f"--dataset.repo_id={ds.repo_id}",
         f"--output_dir={cell.train_dir}",
-        f"--job_name={cell.task}_{cell.encoder}_{cell.regime}",
+        f"--job_name={cell.task}_{cell.encoder}_{cell.regime}" + ("" if cell.seed is None else f"_seed{cell.seed}"),
         f"--steps={plan.steps[cell.task]}",
         f"--save_freq={plan.save_every[cell.task]}",
-        f"--batch_size={plan.args.batch_size}",
+        f"--batch_size={plan.process_batch}",
     ]
+    if cell.seed is not None:
+        cmd.append(f"--seed={cell.seed}")
     if ds.action_mode is not None:
         cmd.append(f"--env.action_space={ds.action_mode}")
     if cell.regime != "scratch":
@@ -268,7 +338,8 @@ def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]
 
 
 def _last_train_arg(train_args: list[str], flag: str) -> str | None:
-    """The value the last `--train-arg={flag}=VALUE` gives, as lerobot-train would read it; None if absent."""
+    """The value the last `{flag}=VALUE` of passed-through flags gives, as lerobot-train (or lerobot-eval) would
+    read it; None if absent."""
     values = [arg.split("=", 1)[1] for arg in train_args if arg.startswith(f"{flag}=")]
     return values[-1] if values else None
 
@@ -315,6 +386,8 @@ def eval_command(plan: Plan, cell: Cell, checkpoint: Path, split: str, out: Path
         cmd.append(f"--env.action_space={ds.action_mode}")
     if split == "test":
         cmd.append(f"--seed={study.TEST_START_SEED}")
+    elif spec.env_type == "pusht_dp":
+        cmd.append(f"--seed={study.TRAIN_START_SEED}")  # DP's Push-T train rows: env seeds 0.., no stored states
     else:
         cmd += [f"--seed={study.TRAIN_START_SEED}", f"--env.init_states_path={ds.root}"]
     n = plan.episodes[(cell.task, split)]
@@ -326,9 +399,23 @@ def eval_command(plan: Plan, cell: Cell, checkpoint: Path, split: str, out: Path
     return cmd + list(plan.args.eval_arg)
 
 
+def processes_note(plan: Plan) -> str | None:
+    """What --processes N does to the batch, said before anything trains; None for one process."""
+    n = plan.args.processes
+    if n == 1:
+        return None
+    return (
+        f"grid: --processes {n}: each process trains on batch {plan.process_batch} (--batch_size), an effective "
+        f"batch of {plan.args.batch_size} per step, for the planned steps: the same samples and epochs as one process"
+    )
+
+
 def print_plan(plan: Plan) -> None:
     import shlex
 
+    note = processes_note(plan)
+    if note:
+        print(note)
     for task, ds in plan.datasets.items():
         print(
             f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_mode or '-'}, "

@@ -3,8 +3,9 @@
 The grid is task x vision encoder x encoder regime (4 x 2 x 3 = 24 cells). The training settings are the
 appendix configuration of the paper (../shared/seed/: Diffusion Policy's CNN recipe with the small U-Net),
 translated to `lerobot-train` fields; the evaluation protocol is Diffusion Policy's (test rollouts from
-seeds 100000.., train rollouts from the dataset's own initial states). `write_configs` turns this module
-into the `configs/*.json` files and the grid reads the same values, so the two cannot drift apart.
+seeds 100000..; train rollouts from the dataset's own initial states on robomimic, from seeds 0..5 on
+Push-T). `write_configs` turns this module into the `configs/*.json` files and the grid reads the same
+values, so the two cannot drift apart.
 
 Kept free of heavy imports: `lerobot-dinov3 --help` imports it.
 """
@@ -20,11 +21,13 @@ ENCODERS = ("resnet18", "dinov3_vits16")  # the two the study compares
 REGIMES = ENCODER_REGIMES
 SPLITS = ("train", "test")
 
-# Diffusion Policy's test rollouts start at seed 100000 (`test_start_seed`); train rollouts replay the
-# initial states of the first dataset episodes (`train_start_idx: 0`), i.e. lerobot-eval's --seed=0 with
-# --env.init_states_path (episode seeded s starts from stored state s % n_states).
+# Diffusion Policy's test rollouts start at seed 100000 (`test_start_seed`). Its train rollouts differ per
+# runner: robomimic's replay the initial states of the first dataset episodes (`train_start_idx: 0`), i.e.
+# lerobot-eval's --seed=0 with --env.init_states_path (episode seeded s starts from stored state s % n_states);
+# Push-T's (`PushTImageRunner`) seed the env with 0, 1, ... (`train_start_seed: 0`, `env.seed(seed)`), n_train 6.
 TEST_START_SEED = 100_000
 TRAIN_START_SEED = 0
+PUSHT_TRAIN_EPISODES = 6
 
 
 @dataclass(frozen=True)
@@ -78,13 +81,15 @@ POLICY_FIELDS = tuple(
     prediction_type clip_sample crop_is_random use_separate_rgb_encoder_per_camera
     use_ema ema_power ema_inv_gamma ema_min_decay ema_max_decay ema_update_after_step
     optimizer_lr optimizer_betas optimizer_eps optimizer_weight_decay
-    scheduler_name scheduler_warmup_steps encoder_lr_scale push_to_hub
+    scheduler_name scheduler_warmup_steps encoder_lr_scale push_to_hub pipeline
     """.split()
 )
-# Where the configs depart from the policy's defaults: inference with all 100 DDPM steps, as the appendix
-# evaluates (the policy's default, None, means the same); pushing is `lerobot-dinov3 push`'s job (or
-# --policy.push_to_hub=true).
-POLICY_OVERRIDES = {"num_inference_steps": 100, "push_to_hub": False}
+# Where the configs depart from the policy's defaults: the appendix's pipeline as a whole (`pipeline=paper`:
+# ResNet-18's 512-d average pool, images in [-1, 1] before the ImageNet normalization, the ViT fed the 76 px
+# crop truncated to 64 px, fp32, the RoPE rescale stated; the policy resolves each field it leaves unset, and
+# docs/training.md lists them); inference with all 100 DDPM steps, as the appendix evaluates (the policy's
+# default, None, means the same); pushing is `lerobot-dinov3 push`'s job (or --policy.push_to_hub=true).
+POLICY_OVERRIDES = {"pipeline": "paper", "num_inference_steps": 100, "push_to_hub": False}
 
 
 def policy_settings() -> dict:
@@ -128,3 +133,50 @@ def reference_steps(task: str) -> int:
 
 def config_name(task: str, encoder: str, regime: str) -> str:
     return f"{task}_{encoder}_{regime}.json"
+
+
+# ---- the CPU recipe ---------------------------------------------------------------------------------------
+# The study's architecture trained from scratch in the hours a 2-core CPU affords: `configs/cpu/<task>_<encoder>
+# .json`, generated beside the 24 study configs from these values. Each departure from the appendix and the
+# measurement behind it is one row of docs/results/README.md's "What the CPU recipe changes" table.
+RECIPES = ("study", "cpu")
+CPU_RECIPE_DIR = "cpu"
+CPU_POLICY_OVERRIDES = {
+    # The package's pipeline, the one the recipe's runs measured: SpatialSoftmax head, [0, 1] images under the
+    # ImageNet normalization, the ViT crop resized, `precision=auto` (the study's is the appendix's).
+    "pipeline": "package",
+    # A run 25x shorter than the study's: 5e-4 held constant after 100 warm-up steps (a cosine to zero over
+    # 1200 steps cost Lift success), which also lets a finished run train on without a jump in the rate.
+    "optimizer_lr": 5e-4,
+    "scheduler_name": "constant_with_warmup",
+    "scheduler_warmup_steps": 100,
+    # Two (noise, timestep) draws per encoded window: more loss signal per step for ~5% of its time.
+    "noise_draws_per_observation": 2,
+    # The encoders back-propagate through the newest observation step only (the step 0.78-0.83x).
+    "encoder_gradient_frames": "last",
+    # Inference with DDIM in 10 steps. Training is unchanged: DDIM's forward noising is DDPM's, with the same
+    # 100-step squaredcos_cap_v2 betas (tests/test_experiments_configs.py checks add_noise is identical).
+    "noise_scheduler_type": "DDIM",
+    "num_inference_steps": 10,
+}
+# DINOv3-S sees the whole 76 px crop resized to 64 px (4x4 patches): 16 tokens instead of 25.
+CPU_ENCODER_OVERRIDES: dict[str, dict] = {"resnet18": {}, "dinov3_vits16": {"encoder_input_size": 64}}
+CPU_NUM_WORKERS = 2  # the machine's two cores
+# The recipe's training length per task and encoder, at batch 32: Lift's are measured (ResNet-18 reaches 0.90
+# in 1200 steps; DINOv3-S's 2800 are the most its 2-hour budget lets it try); the others are the lengths their
+# first runs train to, evaluated along the way (docs/results/README.md has what each reached).
+CPU_STEPS: dict[tuple[str, str], int] = {
+    ("lift", "resnet18"): 1200,
+    ("lift", "dinov3_vits16"): 2800,
+    ("can", "resnet18"): 3000,
+    ("can", "dinov3_vits16"): 6000,
+    ("square", "resnet18"): 4000,
+    ("square", "dinov3_vits16"): 8000,
+    ("pusht", "resnet18"): 8000,
+    ("pusht", "dinov3_vits16"): 12000,
+}
+CPU_SAVE_EVERY_FRACTION = 4  # a checkpoint every quarter of the run, to resume from across sessions
+
+
+def cpu_config_name(task: str, encoder: str) -> str:
+    return f"{task}_{encoder}.json"

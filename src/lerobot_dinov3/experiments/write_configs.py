@@ -1,4 +1,5 @@
-"""Write the 24 `lerobot-train --config_path` files of the study's grid into `experiments/configs/`.
+"""Write the `lerobot-train --config_path` files: the study's 24 into `experiments/configs/`, and the CPU
+recipe's 8 (`study.CPU_*`, one per task and encoder, from scratch) into `experiments/configs/cpu/`.
 
     python -m lerobot_dinov3.experiments.write_configs          # (re)write them
     python -m lerobot_dinov3.experiments.write_configs --check  # exit 1 if a committed file differs
@@ -61,21 +62,48 @@ def train_config(task: str, encoder: str, regime: str) -> dict:
     }
 
 
+def cpu_train_config(task: str, encoder: str) -> dict:
+    """The CPU recipe: the study's scratch config with the departures of `study.CPU_*`."""
+    config = train_config(task, encoder, "scratch")
+    config["policy"].update(study.CPU_POLICY_OVERRIDES, **study.CPU_ENCODER_OVERRIDES[encoder])
+    steps = study.CPU_STEPS[(task, encoder)]
+    config.update(
+        job_name=f"{task}_{encoder}_scratch",  # the name the grid gives the cell
+        num_workers=study.CPU_NUM_WORKERS,
+        steps=steps,
+        save_freq=steps // study.CPU_SAVE_EVERY_FRACTION,
+    )
+    return config
+
+
 def render(config: dict) -> str:
     return json.dumps(config, indent=2) + "\n"
 
 
 def expected_files() -> dict[str, str]:
-    return {
+    """Every generated file, by its path relative to the config directory."""
+    files = {
         study.config_name(task, encoder, regime): render(train_config(task, encoder, regime))
         for task in study.TASKS
         for encoder in study.ENCODERS
         for regime in study.REGIMES
     }
+    files.update(
+        {
+            f"{study.CPU_RECIPE_DIR}/{study.cpu_config_name(task, encoder)}": render(cpu_train_config(task, encoder))
+            for task in study.TASKS
+            for encoder in study.ENCODERS
+        }
+    )
+    return files
 
 
 def config_path(task: str, encoder: str, regime: str) -> Path:
     return CONFIG_DIR / study.config_name(task, encoder, regime)
+
+
+def cpu_config_path(task: str, encoder: str) -> Path:
+    return CONFIG_DIR / study.CPU_RECIPE_DIR / study.cpu_config_name(task, encoder)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -86,13 +114,14 @@ def main(argv: list[str] | None = None) -> int:
     files = expected_files()
     if args.check:
         stale = [n for n, text in files.items() if not (args.out / n).is_file() or (args.out / n).read_text() != text]
-        extra = sorted(p.name for p in args.out.glob("*.json") if p.name not in files)
+        found = [*args.out.glob("*.json"), *args.out.glob(f"{study.CPU_RECIPE_DIR}/*.json")]
+        extra = sorted(str(p.relative_to(args.out)) for p in found if str(p.relative_to(args.out)) not in files)
         for name in stale:
             print(f"out of date: {args.out / name}", file=sys.stderr)
         for name in extra:
             print(f"not generated: {args.out / name}", file=sys.stderr)
         return 1 if stale or extra else 0
-    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / study.CPU_RECIPE_DIR).mkdir(parents=True, exist_ok=True)
     for name, text in files.items():
         (args.out / name).write_text(text)
     print(f"wrote {len(files)} configs to {args.out}")
