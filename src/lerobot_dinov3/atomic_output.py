@@ -27,6 +27,16 @@ from pathlib import Path
 from lerobot_dinov3.errors import UserError
 
 
+def atomic_write_text(path: str | Path, text: str) -> None:
+    """A small file (a status, a record, a page) written via a temp file beside it and a rename, so a reader or a
+    killed run never sees it half-written."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 def _first_missing_ancestor(path: Path) -> Path | None:
     """The outermost directory that `mkdir(parents=True)` would create for `path`, so failure can undo it."""
     missing = None

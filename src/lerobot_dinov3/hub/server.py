@@ -44,6 +44,8 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path, PurePosixPath
 from urllib.parse import parse_qs, unquote, urlsplit
 
+from lerobot_dinov3.atomic_output import atomic_write_text
+
 LFS_THRESHOLD = 10 * 1024 * 1024  # files above this go through LFS, as on the Hub
 MAX_JSON_BODY = 256 * 1024 * 1024  # commits carry regular files inline, base64-encoded
 MAX_LFS_OBJECT = 20 * 1024**3
@@ -137,7 +139,7 @@ class LocalHub:
             return
         kept = oids[: oids.index(head) + 1]
         if len(kept) < len(oids):
-            _atomic_write(history, json.dumps(commits[: len(kept)], indent=1))
+            atomic_write_text(history, json.dumps(commits[: len(kept)], indent=1))
         for revision in (base / ".revisions").iterdir():
             if revision.name not in kept:
                 shutil.rmtree(revision)
@@ -256,7 +258,7 @@ class LocalHub:
                     tmp.write_bytes(op["content"])
                 tmp.replace(target)
             tree = partial.rename(revisions / oid)
-            _atomic_write(
+            atomic_write_text(
                 base / ".commits.json",
                 json.dumps([*commits, {"oid": oid, "summary": summary, "time": time.time()}], indent=1),
             )
@@ -265,12 +267,6 @@ class LocalHub:
             new_head.symlink_to(tree.relative_to(base))
             new_head.replace(base / ".head")  # the switch readers see
         return oid
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(text)
-    tmp.replace(path)
 
 
 class _Handler(BaseHTTPRequestHandler):
