@@ -1,11 +1,12 @@
 """Configuration of the `diffusion_dinov3` policy: LeRobot's Diffusion Policy with a swappable vision encoder.
 
 Defaults are the DINOv3-Diffusion-Policy study's appendix configuration (Diffusion Policy's CNN recipe with
-the small U-Net), not LeRobot's diffusion defaults. Every parent field keeps its meaning and CLI flag;
-the new fields are `vision_encoder`, `encoder_regime`, `pretrained_encoder`, `encoder_lr_scale`,
-`finetune_last_n_blocks`, `encoder_input_size`, `dinov3_pooling`, `encoder_gradient_frames`, `scheduler_decay_steps`
-and the EMA settings,
-and `compile_model` also compiles the camera backbones.
+the small U-Net), not LeRobot's diffusion defaults, with the package's own pipeline of image range, encoder
+input and head, and precision (`pipeline=paper` selects the appendix's). Every parent field keeps its meaning
+and CLI flag; the new fields are `vision_encoder`, `encoder_regime`, `pretrained_encoder`, `encoder_lr_scale`,
+`finetune_last_n_blocks`, `encoder_input_size`, `dinov3_pooling`, `encoder_gradient_frames`, `scheduler_decay_steps`,
+the EMA settings, and `pipeline` with the fields it presets (`resnet_pooling`, `image_range`, `dinov3_crop_fit`,
+`dinov3_rope_rescale`, `precision`); `compile_model` also compiles the camera backbones.
 
 This module is imported at the start of every LeRobot script, so it must stay free of torch-heavy imports.
 """
@@ -34,6 +35,33 @@ DINOV3_ATTENTIONS = ("auto", "sdpa", "eager")
 DINOV3_CROP_FITS = ("resize", "pad", "truncate")
 NORMALIZATIONS = ("diffusion_policy", "min_max")
 ENCODER_GRADIENT_FRAMES = ("all", "last")
+PIPELINES = ("package", "paper")
+RESNET_POOLINGS = ("spatial_softmax", "avg")
+IMAGE_RANGES = ("unit", "symmetric")
+
+# What `pipeline` sets the fields left unset (None) to. `package` is this package's pipeline, the one every policy
+# saved before the field existed was trained with; `paper` is the appendix's: Diffusion Policy's
+# DiffusionUnetImagePolicy with its MultiImageObsEncoder (get_resnet's 512-d average pool, images mapped to
+# [-1, 1] by the dataset's range normalizer before `imagenet_norm`), the 76 px crop fed to the ViT as it is, fp32,
+# and the checkpoint's RoPE rescale (2.0, on in training) stated rather than inherited.
+PIPELINE_PRESETS = {
+    "package": {
+        "resnet_pooling": "spatial_softmax",
+        "image_range": "unit",
+        "dinov3_crop_fit": "resize",
+        "dinov3_rope_rescale": None,
+        "precision": "auto",
+    },
+    "paper": {
+        "resnet_pooling": "avg",
+        "image_range": "symmetric",
+        "dinov3_crop_fit": "truncate",
+        "dinov3_rope_rescale": 2.0,
+        "precision": "fp32",
+    },
+}
+_VIT_ONLY = ("dinov3_crop_fit", "dinov3_rope_rescale")
+_RESNET_ONLY = ("resnet_pooling",)
 
 
 def _check_choice(field: str, value: str, choices: tuple[str, ...], example: str | None = None) -> None:
@@ -65,8 +93,14 @@ class DiffusionDinov3Config(DiffusionConfig):
     """Diffusion Policy (FiLM U-Net, DDPM/DDIM) conditioned on DINOv3 or ResNet-18 image features.
 
     Args (beyond `DiffusionConfig`):
+        pipeline: `package` (default) or `paper`: presets the fields below that are left unset (None),
+            `resnet_pooling`, `image_range`, `dinov3_crop_fit`, `dinov3_rope_rescale` and `precision`, to this
+            package's pipeline or to the appendix's (`PIPELINE_PRESETS`). A field set explicitly wins over the
+            preset, and two explicit settings that contradict each other are an error. With
+            `encoder_input_size` set, the preset's crop fit gives way to `resize` (the ViT input is then the
+            user's). Resolved once, so a saved policy records every resolved value.
         vision_encoder: `dinov3_vits16` (ViT-S/16), `dinov3_vits16plus`, `dinov3_vitb16`, `dinov3_vitl16`,
-            or `resnet18` (robomimic's ResNet-18: GroupNorm, SpatialSoftmax(32), Linear to 64 per camera).
+            or `resnet18` (GroupNorm trunk with the head `resnet_pooling` picks).
         encoder_regime: `scratch` (random init, all trained), `frozen` (pretrained, never updated, always in
             eval mode, no gradient), or `finetune` (pretrained, trained end to end).
         pretrained_encoder: where `frozen`/`finetune` read weights: a Hub id or a local directory
@@ -80,10 +114,26 @@ class DiffusionDinov3Config(DiffusionConfig):
         encoder_input_size: ViT only; None feeds the crop at its own size (fitted to the patch grid by
             `dinov3_crop_fit`), otherwise the crop is resized to this many pixels (a multiple of 16, e.g. 224).
         dinov3_crop_fit: ViT only, with `encoder_input_size=None`: how a crop whose side is not a multiple of
-            the 16 px patch is fed. `resize` (default) scales it bilinearly to the next multiple (76 -> 80 px,
-            a 5x5 grid), `pad` pads its bottom/right edges with zeros (the ImageNet mean) to that size, and
-            `truncate` is the paper-literal native input, where the patch convolution silently drops the last
-            `side % 16` rows and columns (a 76 px crop is seen as 64 px: 29% of its pixels never reach the ViT).
+            the 16 px patch is fed (None: the pipeline's). `resize` (`package`) scales it bilinearly to the next
+            multiple (76 -> 80 px, a 5x5 grid), `pad` pads its bottom/right edges with zeros (the ImageNet mean)
+            to that size, and `truncate` (`paper`) is the paper-literal native input, where the patch convolution
+            silently drops the last `side % 16` rows and columns (a 76 px crop is seen as 64 px: 29% of its
+            pixels never reach the ViT).
+        dinov3_rope_rescale: ViT only; transformers' `pos_embed_rescale`: in training mode the RoPE patch
+            coordinates are multiplied by one factor drawn log-uniformly from [1/r, r] per forward (DINOv3's own
+            pretraining augmentation); never in eval mode, so never at inference and never in `frozen`, whose
+            backbone is held in eval mode (as Diffusion Policy's `freeze_encoder` holds its obs encoder). None
+            keeps the checkpoint's value (2.0 in Meta's LVD-1689M checkpoints, transformers' default and the
+            architectures we ship: `package`); `paper` states that 2.0; 1.0 turns it off.
+        resnet_pooling: ResNet-18 only; the head on the trunk's last feature map (None: the pipeline's).
+            `spatial_softmax` (`package`) is LeRobot's and robomimic's SpatialSoftmax (32 keypoints) -> Linear
+            to 64 -> ReLU; `avg` (`paper`) is Diffusion Policy's `get_resnet` (torchvision's ResNet-18 with
+            `fc = Identity`): the 512-d global average pool, no trained head.
+        image_range: the pixel range the ImageNet normalization is applied to (None: the pipeline's). `unit`
+            (`package`): LeRobot's [0, 1] images, so the encoders see (x - mean) / std. `symmetric` (`paper`):
+            Diffusion Policy's image datasets first map [0, 1] to [-1, 1] (its range normalizer) and its obs
+            encoder then applies `imagenet_norm`, so the encoders see (2x - 1 - mean) / std. A processor step
+            before the normalizer does it, saved with the processors, so lerobot-eval applies it too.
         dinov3_pooling: `cls` (the normalised CLS token, as Diffusion Policy uses ViT features) or
             `spatial_softmax` (patch-token grid -> SpatialSoftmax -> Linear, mirroring the ResNet head).
         dinov3_attention: ViT only; the attention kernel. `sdpa` is PyTorch's fused scaled_dot_product_attention,
@@ -101,7 +151,8 @@ class DiffusionDinov3Config(DiffusionConfig):
             `finetune`, and keeps torchvision's pretrained BatchNorm for `frozen`, held in eval mode (fresh
             GroupNorm layers would never be trained there). true/false force either; `frozen` with true is
             the paper-literal variant.
-        precision: `auto` (default), `fp32` or `bf16`. Sets LeRobot's `use_amp` (bf16 autocast in
+        precision: `auto` (`package`), `fp32` (`paper`: Diffusion Policy trains in fp32) or `bf16`; None: the
+            pipeline's. Sets LeRobot's `use_amp` (bf16 autocast in
             lerobot-train and lerobot-eval) from the hardware: bf16 only where it is native (CUDA with bf16, a
             CPU with AMX or AVX512-BF16) and measured faster; fp32 elsewhere. See policy/precision.py.
             `use_amp` itself is derived and should not be passed.
@@ -156,6 +207,7 @@ class DiffusionDinov3Config(DiffusionConfig):
     down_dims: tuple[int, ...] = (128, 256, 512)
     diffusion_step_embed_dim: int = 64
 
+    pipeline: str = "package"
     vision_encoder: str = "dinov3_vits16"
     encoder_regime: str = "finetune"
     pretrained_encoder: str | None = None
@@ -164,7 +216,10 @@ class DiffusionDinov3Config(DiffusionConfig):
     encoder_input_size: int | None = None
     dinov3_pooling: str = "cls"
     dinov3_attention: str = "auto"
-    dinov3_crop_fit: str = "resize"
+    dinov3_crop_fit: str | None = None
+    dinov3_rope_rescale: float | None = None
+    resnet_pooling: str | None = None
+    image_range: str | None = None
     encoder_architecture: str | None = None
     frozen_feature_cache: bool = True
     frozen_cache_crops: int = 4
@@ -172,7 +227,7 @@ class DiffusionDinov3Config(DiffusionConfig):
 
     optimizer_fused: bool = True
 
-    precision: str = "auto"
+    precision: str | None = None
     normalization: str = "diffusion_policy"
     identity_normalized_dims: dict[str, list[int]] | None = None
 
@@ -194,9 +249,14 @@ class DiffusionDinov3Config(DiffusionConfig):
         super().__post_init__()
         _check_choice("vision_encoder", self.vision_encoder, VISION_ENCODERS, example="dinov3_vits16")
         _check_choice("encoder_regime", self.encoder_regime, ENCODER_REGIMES, example="frozen")
+        self._resolve_pipeline()
         _check_choice("dinov3_pooling", self.dinov3_pooling, DINOV3_POOLINGS)
         _check_choice("dinov3_attention", self.dinov3_attention, DINOV3_ATTENTIONS)
-        _check_choice("dinov3_crop_fit", self.dinov3_crop_fit, DINOV3_CROP_FITS)
+        if self.dinov3_crop_fit is not None:  # a ResNet-18 config may carry it (saved ones say `resize`), unused
+            _check_choice("dinov3_crop_fit", self.dinov3_crop_fit, DINOV3_CROP_FITS)
+        if self.resnet_pooling is not None:
+            _check_choice("resnet_pooling", self.resnet_pooling, RESNET_POOLINGS)
+        _check_choice("image_range", self.image_range, IMAGE_RANGES)
         _check_choice("precision", self.precision, PRECISIONS)
         _check_choice("normalization", self.normalization, NORMALIZATIONS)
         _check_choice("encoder_gradient_frames", self.encoder_gradient_frames, ENCODER_GRADIENT_FRAMES)
@@ -223,12 +283,17 @@ class DiffusionDinov3Config(DiffusionConfig):
                 f"encoder_input_size must be a positive multiple of the 16 px patch size (e.g. 224), "
                 f"got {self.encoder_input_size}; use null to feed the crop at its native size."
             )
-        if self.encoder_input_size is not None and self.dinov3_crop_fit != "resize":
+        if self.encoder_input_size is not None and self.dinov3_crop_fit not in (None, "resize"):
             # A resized crop has no edge to pad or cut: the two settings would silently disagree.
             raise _invalid(
                 f"dinov3_crop_fit={self.dinov3_crop_fit!r} applies to the crop at its native size, but "
                 f"encoder_input_size={self.encoder_input_size} resizes it; set --policy.encoder_input_size=null "
                 f"to use dinov3_crop_fit, or leave dinov3_crop_fit at 'resize'."
+            )
+        if self.dinov3_rope_rescale is not None and self.dinov3_rope_rescale < 1.0:
+            raise _invalid(
+                f"dinov3_rope_rescale must be >= 1 (the RoPE coordinates are rescaled by a factor in [1/r, r]; "
+                f"1 turns it off), got {self.dinov3_rope_rescale}."
             )
         if self.noise_draws_per_observation < 1:
             raise _invalid(f"noise_draws_per_observation must be >= 1, got {self.noise_draws_per_observation}.")
@@ -249,6 +314,26 @@ class DiffusionDinov3Config(DiffusionConfig):
             raise _invalid(f"frozen_cache_crops must be >= 1, got {self.frozen_cache_crops}.")
         if not 0.0 <= self.ema_min_decay <= self.ema_max_decay <= 1.0:
             raise _invalid("EMA decays must satisfy 0 <= ema_min_decay <= ema_max_decay <= 1.")
+
+    def _resolve_pipeline(self) -> None:
+        """Fill the fields left unset from `PIPELINE_PRESETS[pipeline]`, those of this encoder's family only."""
+        _check_choice("pipeline", self.pipeline, PIPELINES, example="paper")
+        # `dinov3_crop_fit` is let through on ResNet-18: the configs saved before `pipeline` carry it there.
+        other_family = _RESNET_ONLY if self.is_vit else ("dinov3_rope_rescale",)
+        for field in other_family:
+            if getattr(self, field) is not None:
+                family = "ResNet-18" if field in _RESNET_ONLY else "DINOv3 ViT"
+                raise _invalid(
+                    f"{field} applies to the {family} encoder only, but vision_encoder={self.vision_encoder!r}; "
+                    f"leave {field} unset (null)."
+                )
+        not_this_family = _RESNET_ONLY if self.is_vit else _VIT_ONLY
+        for field, value in PIPELINE_PRESETS[self.pipeline].items():
+            if getattr(self, field) is not None or field in not_this_family:
+                continue
+            if field == "dinov3_crop_fit" and self.encoder_input_size is not None:
+                value = "resize"  # an explicit input size is the ViT's input; the preset's fit gives way
+            setattr(self, field, value)
 
     def set_dataset_feature_metadata(self, features: dict[str, dict]) -> None:
         """Called by LeRobot's `make_policy` with the dataset's features: remember which state and action

@@ -17,6 +17,11 @@ The steps are registered by name and saved with their dimensions, so a loaded pi
 Which dimensions: the dataset's feature names (written by our converters, see features.py), read when
 LeRobot's `make_policy` hands the dataset's features to the config. Policies saved before the steps existed
 carry the identity in their stats instead (min -1, max 1 on those dimensions) and load as they were.
+
+Images: with `image_range=symmetric` (the appendix's pipeline) `SymmetricImageRange` maps the cameras' [0, 1]
+pixels to [-1, 1] just before the normalizer, as Diffusion Policy's image datasets do (its range normalizer)
+before its obs encoder's ImageNet normalization, so the encoders see (2x - 1 - mean) / std. It is saved with
+the preprocessor like the steps above, so `lerobot-eval` applies it as training did.
 """
 
 from __future__ import annotations
@@ -115,6 +120,30 @@ class RestoreUnscaledDims(ProcessorStep):
             value[..., dims] = original.to(device=value.device, dtype=value.dtype)
             transition = _with_value(transition, key, value)
         return transition
+
+    def transform_features(self, features):
+        return features
+
+
+@ProcessorStepRegistry.register(name="diffusion_dinov3_symmetric_image_range")
+@dataclass
+class SymmetricImageRange(ProcessorStep):
+    """Before the normalizer: camera images `keys` from [0, 1] to [-1, 1] (2x - 1), Diffusion Policy's
+    `get_image_range_normalizer`, which its ImageNet normalization (`imagenet_norm`) then follows."""
+
+    keys: list[str] = field(default_factory=list)
+
+    def __call__(self, transition: EnvTransition) -> EnvTransition:
+        observation = transition.get(TransitionKey.OBSERVATION)
+        if not observation:
+            return transition
+        scaled = {key: observation[key] * 2 - 1 for key in self.keys if isinstance(observation.get(key), torch.Tensor)}
+        transition = dict(transition)
+        transition[TransitionKey.OBSERVATION] = {**observation, **scaled}
+        return transition
+
+    def get_config(self) -> dict:
+        return {"keys": self.keys}
 
     def transform_features(self, features):
         return features

@@ -2,7 +2,8 @@
 
 `CameraEncoder` = crop (random per sample at train time, centre at eval, as robomimic's CropRandomizer)
 -> backbone features. The backbone is either a DINOv3 ViT (`Dinov3Features`) or LeRobot's own ResNet-18
-encoder (`DiffusionRgbEncoder`: trunk -> SpatialSoftmax -> Linear). The regime decides what trains:
+encoder (`DiffusionRgbEncoder`: trunk -> SpatialSoftmax -> Linear, or with `resnet_pooling=avg` Diffusion
+Policy's trunk -> global average pool). The regime decides what trains:
 `frozen` keeps the pretrained part in eval mode under no_grad, whatever `policy.train()` says.
 """
 
@@ -129,7 +130,9 @@ class Dinov3Features(nn.Module):
 
 
 class Resnet18Features(nn.Module):
-    """LeRobot's ResNet-18 encoder (trunk -> SpatialSoftmax(32) -> Linear(64) -> ReLU), cropping done by us."""
+    """LeRobot's ResNet-18 encoder, cropping done by us. `resnet_pooling=spatial_softmax`: its trunk ->
+    SpatialSoftmax(32) -> Linear(64) -> ReLU. `avg`: Diffusion Policy's `get_resnet` (torchvision's ResNet-18
+    with `fc = Identity`): the trunk's last feature map averaged to one 512-d vector, no trained head."""
 
     def __init__(self, config: DiffusionDinov3Config):
         super().__init__()
@@ -137,7 +140,14 @@ class Resnet18Features(nn.Module):
         # its crop off, so train/eval cropping has one implementation (per-sample, in CameraEncoder).
         self.encoder = md.DiffusionRgbEncoder(config)
         self.encoder.do_crop = False
-        self.feature_dim = self.encoder.feature_dim
+        self.average = config.resnet_pooling == "avg"
+        if self.average:
+            # No SpatialSoftmax or Linear: parameters that never get a gradient would sit in the optimizer,
+            # the EMA and the checkpoint, and DistributedDataParallel rejects them.
+            self.encoder.pool = self.encoder.out = None
+            self.feature_dim = self.encoder.backbone[-1][-1].conv2.out_channels  # layer4's last block: 512
+        else:
+            self.feature_dim = self.encoder.feature_dim
         self.channels_last = config.encoder_channels_last
 
     def backbone_features(self, x: Tensor) -> Tensor:
@@ -147,9 +157,16 @@ class Resnet18Features(nn.Module):
             # them internally either way. In fp32 the layout gains little (benchmarks/encoder_flops.py times
             # both), so it stays off there.
             x = x.contiguous(memory_format=torch.channels_last)
-        return self.encoder.backbone(x)
+        features = self.encoder.backbone(x)
+        if self.average:
+            # torchvision's avgpool + flatten. It has no weights, so it belongs to the fixed function a frozen
+            # backbone's feature cache stores: 512 values per crop instead of the 512 x 3 x 3 map.
+            return torch.flatten(F.adaptive_avg_pool2d(features, 1), start_dim=1)
+        return features
 
     def head_features(self, features: Tensor) -> Tensor:
+        if self.average:
+            return features
         pooled = torch.flatten(self.encoder.pool(features), start_dim=1)
         return self.encoder.relu(self.encoder.out(pooled))
 
@@ -229,6 +246,15 @@ def _crop_hw(config: DiffusionDinov3Config) -> tuple[int, int]:
 
 
 def _build_dinov3(config: DiffusionDinov3Config, load_weights: bool) -> nn.Module:
+    vit = _dinov3_model(config, load_weights)
+    if config.dinov3_rope_rescale is not None:
+        # After the architecture is recorded, which stays the checkpoint's: the override is the policy's own.
+        # transformers reads it on every training-mode forward; None is its "off", 1.0 would still draw.
+        vit.config.pos_embed_rescale = config.dinov3_rope_rescale if config.dinov3_rope_rescale > 1 else None
+    return vit
+
+
+def _dinov3_model(config: DiffusionDinov3Config, load_weights: bool) -> nn.Module:
     from transformers import DINOv3ViTModel
 
     if config.uses_pretrained_encoder and load_weights:
