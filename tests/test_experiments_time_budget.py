@@ -1,59 +1,21 @@
-"""A recipe with a wall-clock budget: the step timed from lerobot-train's checkpoint lines, and the most steps
-that leave room for the training runs still to come and the evaluation. (That these lines are read from a real lerobot-train log is checked in
-test_experiments_grid.py's end-to-end grid.)"""
+"""`grid --budget-min`: the step timed from the trainer's own checkpoints, and the most steps that leave room
+for the training runs still to come and the evaluations. (That a real lerobot-train run's checkpoints time it is
+checked in test_experiments_grid.py's end-to-end grid.)"""
 
 from __future__ import annotations
 
+import argparse
 import json
+import os
+from pathlib import Path
 
 import pytest
 
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import time_budget
-from lerobot_dinov3.experiments.time_budget import Timing, newest_timing, steps_within_budget
-
-
-def checkpoint_line(clock: str, step: int) -> str:
-    return f"INFO 2026-12-23 {clock} ot_train.py:687 Checkpoint policy after step {step}\n"
-
-
-def write_log(path, *runs: list[tuple[str, int]]):
-    """One `=====` header per command, as run_logged writes them, then its checkpoint lines."""
-    text = ""
-    for n, run in enumerate(runs):
-        text += f"\n===== 2026-12-23 10:0{n}:00 $ lerobot-train --steps=40\n"
-        text += "INFO 2026-12-23 10:00:01 ot_train.py:641 step:10 smpl:320 loss:0.9 updt_s:2.9 data_s:0.1\n"
-        text += "".join(checkpoint_line(clock, step) for clock, step in run)
-    path.write_text(text)
-    return path
-
-
-def test_the_step_is_timed_over_the_newest_run(tmp_path):
-    log = write_log(tmp_path / "train.log", [("10:01:00", 20), ("10:02:10", 40)])
-    assert newest_timing(log) == Timing(20, 40, pytest.approx(70 / 20))
-    # A later segment (resumed at 40, checkpoints every 100 and at its end): its first and last checkpoints.
-    log = write_log(
-        tmp_path / "segments.log",
-        [("10:01:00", 20), ("10:02:10", 40)],
-        [("10:10:00", 100), ("10:15:00", 200), ("10:17:00", 240)],
-    )
-    assert newest_timing(log) == Timing(100, 240, pytest.approx(420 / 140))
-
-
-@pytest.mark.parametrize(
-    "runs, message",
-    [
-        ([[("10:01:00", 20), ("10:02:00", 40)], [("10:30:00", 60)]], "logged 1 checkpoint(s) [60]"),  # resumed
-        ([[]], "logged 0 checkpoint(s)"),
-    ],
-)
-def test_a_step_that_cannot_be_timed_is_said_so(tmp_path, runs, message):
-    log = write_log(tmp_path / "train.log", *runs)
-    with pytest.raises(UserError, match=r"train\.log") as err:
-        newest_timing(log)
-    assert message in str(err.value) and "two or more" in str(err.value)
-    with pytest.raises(UserError, match="cannot read"):
-        newest_timing(tmp_path / "missing.log")
+from lerobot_dinov3.experiments import grid_budget, time_budget
+from lerobot_dinov3.experiments.cells import Cell
+from lerobot_dinov3.experiments.grid_plan import Plan
+from lerobot_dinov3.experiments.time_budget import steps_within_budget
 
 
 def test_the_budget_cuts_the_steps_and_keeps_room_to_evaluate():
@@ -110,22 +72,137 @@ def test_bad_budget_input(kwargs, message):
         steps_within_budget(**{**args, **kwargs})
 
 
-def test_the_command_prints_the_steps_and_records_the_choice(tmp_path, capsys):
-    log = write_log(tmp_path / "train.log", [("10:01:00", 20), ("10:01:40", 40)])
-    record = tmp_path / "budget.json"
-    argv = [str(log), "--seconds-left", "2000", "--max-steps", "900", "--encoder", "dinov3_vits16",
-            "--segment-steps", "300", "--record", str(record)]  # fmt: skip
-    assert time_budget.main(argv) == 0
-    out, err = capsys.readouterr()
-    saved = json.loads(record.read_text())
-    assert out == f"{saved['steps']}\n" and saved["max_steps"] == 900 and saved["seconds_per_step"] == 2.0
-    assert saved["timed_steps"] == [20, 40] and saved["done_steps"] == 40 and saved["machine"]  # which CPU
-    # 2000 s: 180 + 360 of evaluation + 60 per run of 300 steps; 90% of the rest at 2 s a step.
-    assert saved["steps"] == 640 and saved["segments"] == 2 and saved["reserved_s"] == pytest.approx(660)
-    assert "2.00 s/step over steps 20-40" in err and "640 of at most 900 steps fit" in err and "2 more" in err
-    # A log whose newest run cannot be timed: one line on stderr, exit 2, no record.
-    record.unlink()
-    write_log(log, [("10:01:00", 20), ("10:01:40", 40)], [("10:05:00", 60)])
-    assert time_budget.main(argv) == 2
-    out, err = capsys.readouterr()
-    assert out == "" and err.startswith("error: ") and err.count("\n") == 1 and not record.exists()
+# ---- grid --budget-min: segments timed from the checkpoints a (fake) trainer writes -----------------------
+
+
+class FakeTrainer:
+    """Writes the checkpoints lerobot-train would, each stamped at the time a machine of `step_s(step)` seconds
+    per step would finish it, on a fake clock the budget reads; every run also costs a start-up."""
+
+    def __init__(self, cell: Cell, step_s, startup_s: float = 40.0):
+        self.cell, self.step_s, self.startup_s = cell, step_s, startup_s
+        self.now, self.runs = 1_000_000.0, []
+
+    def clock(self) -> float:
+        return self.now
+
+    def __call__(self, plan: Plan):
+        task = self.cell.task
+        steps, save = plan.steps[task], plan.save_every[task]
+        self.runs.append((steps, save, list(plan.args.train_arg)))
+        done = max(self.cell.checkpoints(), default=0)
+        self.now += self.startup_s
+        root = self.cell.train_dir / "checkpoints"
+        for step in range(done + 1, steps + 1):
+            self.now += self.step_s(step)
+            if step % save and step != steps:
+                continue
+            path = root / f"{step:06d}"
+            for name in ("config.json", "model.safetensors", "train_config.json"):
+                (path / "pretrained_model").mkdir(parents=True, exist_ok=True)
+                (path / "pretrained_model" / name).write_text("{}")
+            (path / "training_state").mkdir(exist_ok=True)
+            (path / "training_state" / "training_step.json").write_text(json.dumps({"step": step}))
+            os.utime(path / "training_state" / "training_step.json", (self.now, self.now))
+            last = root / "last"
+            if last.is_symlink():
+                last.unlink()
+            last.symlink_to(path.name)
+        return "", ""
+
+
+def budget_plan(tmp_path: Path, max_steps: int, budget_min: float, eval_every=None, train_arg=()):
+    args = argparse.Namespace(budget_min=budget_min, eval_every=eval_every, train_arg=list(train_arg), batch_size=32)
+    cell = Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
+    plan = Plan(tmp_path / "runs", [cell], {}, {"lift": max_steps}, {"lift": max_steps // 4}, {"lift": [max_steps]},
+                ["test"], {("lift", "test"): 50}, {}, args, tmp_path)  # fmt: skip
+    return plan, cell
+
+
+def run_budget(monkeypatch, plan, cell, trainer):
+    monkeypatch.setattr(grid_budget.time, "time", trainer.clock)
+    said = []
+    final, status, message = grid_budget.budgeted_plan(plan, cell, trainer, said.append)
+    assert (status, message) == ("", "")
+    return final, said
+
+
+def test_a_fast_machine_gets_the_recipes_steps_in_timed_segments(tmp_path, monkeypatch):
+    plan, cell = budget_plan(tmp_path, 1200, budget_min=120)
+    trainer = FakeTrainer(cell, lambda step: 1.0)
+    final, said = run_budget(monkeypatch, plan, cell, trainer)
+    # the first 40 steps timed (checkpoints at 20 and 40), then segments of 300 with a checkpoint half way
+    assert [run[:2] for run in trainer.runs] == [(40, 20), (340, 150), (640, 150), (940, 150)]
+    assert final.steps["lift"] == 1200 and final.eval_steps["lift"] == [1200] and final.save_every["lift"] == 300
+    assert plan.steps["lift"] == 1200 and plan is not final  # the caller's plan is not changed
+    record = json.loads((cell.dir / grid_budget.BUDGET_FILE).read_text())
+    assert record["steps"] == 1200 and record["timed_steps"] == [750, 940] and record["machine"]
+    assert record["seconds_per_step"] == pytest.approx(1.0) and record["budget_min"] == 120
+    assert any("1.00 s/step over steps 20-40" in line for line in said)
+
+
+def test_a_slow_machine_trains_fewer_steps_and_fits_the_budget(tmp_path, monkeypatch):
+    plan, cell = budget_plan(tmp_path, 1200, budget_min=60)
+    trainer = FakeTrainer(cell, lambda step: 6.0)
+    started = trainer.now
+    final, _ = run_budget(monkeypatch, plan, cell, trainer)
+    steps = final.steps["lift"]
+    assert 300 < steps < 1200 and steps % 20 == 0
+    trainer(final)  # the last run, then the evaluation the budget reserved for (150 steps' worth)
+    assert trainer.now + 150 * 6.0 + time_budget.FIXED_OVERHEAD_S - started <= 60 * 60
+    assert max(cell.checkpoints()) == steps and steps % final.save_every["lift"] == 0
+
+
+def test_a_machine_that_slows_down_is_planned_again(tmp_path, monkeypatch):
+    steady_plan, steady_cell = budget_plan(tmp_path / "steady", 2400, budget_min=90)
+    steady = FakeTrainer(steady_cell, lambda step: 2.0)
+    steady_steps = run_budget(monkeypatch, steady_plan, steady_cell, steady)[0].steps["lift"]
+    plan, cell = budget_plan(tmp_path / "slowing", 2400, budget_min=90)
+    slowing = FakeTrainer(cell, lambda step: 2.0 if step <= 640 else 3.0)
+    final, said = run_budget(monkeypatch, plan, cell, slowing)
+    assert final.steps["lift"] < steady_steps
+    plans = [line for line in said if "steps fit" in line]
+    assert len(plans) >= 3 and "3.00 s/step" in plans[-1]
+
+
+def test_a_recorded_budget_is_kept_on_a_later_call(tmp_path, monkeypatch):
+    plan, cell = budget_plan(tmp_path, 1200, budget_min=60)
+    run_budget(monkeypatch, plan, cell, FakeTrainer(cell, lambda step: 6.0))
+    chosen = json.loads((cell.dir / grid_budget.BUDGET_FILE).read_text())["steps"]
+    again = FakeTrainer(cell, lambda step: 0.1)  # faster now: the recorded choice still stands, nothing retrained
+    final, said = run_budget(monkeypatch, plan, cell, again)
+    assert final.steps["lift"] == chosen and again.runs == [] and "as its budget chose before" in said[0]
+
+
+def test_a_decaying_tail_is_left_whole_to_the_last_run(tmp_path, monkeypatch):
+    tail = "--policy.scheduler_decay_steps=400"
+    plan, cell = budget_plan(tmp_path, 1200, budget_min=120, train_arg=["--num_workers=2", tail])
+    trainer = FakeTrainer(cell, lambda step: 1.0)
+    final, _ = run_budget(monkeypatch, plan, cell, trainer)
+    assert all(tail not in args and "--num_workers=2" in args for *_, args in trainer.runs)
+    last_segment_end = trainer.runs[-1][0]
+    assert final.steps["lift"] - last_segment_end >= 400  # the last run holds the whole tail
+    assert tail in final.args.train_arg
+
+
+def test_evaluated_checkpoints_exist_with_eval_every(tmp_path, monkeypatch):
+    plan, cell = budget_plan(tmp_path, 1200, budget_min=120, eval_every=400)
+    trainer = FakeTrainer(cell, lambda step: 1.0)
+    final, _ = run_budget(monkeypatch, plan, cell, trainer)
+    trainer(final)
+    assert final.eval_steps["lift"] == [400, 800, 1200]
+    assert set(final.eval_steps["lift"]) <= set(cell.checkpoints())
+
+
+def test_a_run_that_cannot_be_timed_is_said_so(tmp_path):
+    _, cell = budget_plan(tmp_path, 1200, budget_min=60)
+    FakeTrainer(cell, lambda step: 1.0)(argparse.Namespace(steps={"lift": 40}, save_every={"lift": 40},
+                                                          args=argparse.Namespace(train_arg=[])))  # fmt: skip
+    with pytest.raises(UserError, match=r"after step 0 saved 1 checkpoint\(s\) \[40\].*two or more"):
+        grid_budget.time_steps(cell, after=0)
+
+
+def test_final_save_interval_divides_the_evaluations():
+    assert grid_budget.final_save_every(1660, None) == 415
+    assert grid_budget.final_save_every(1200, 400) == 200
+    assert grid_budget.final_save_every(40, None) == 10
