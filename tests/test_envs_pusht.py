@@ -55,6 +55,19 @@ def test_seeds_follow_diffusion_policy(env):
     assert not np.allclose(env.get_state(), state)
 
 
+def test_train_rows_start_from_seeds_0_to_5_as_diffusion_policy():
+    """DP's PushTImageRunner seeds its train envs with env.seed(0..5) (n_train 6, train_start_seed 0), never with
+    dataset states; `lerobot-eval --seed=0 --eval.n_episodes=6` resets the vector env with the same seeds."""
+    envs = PushtDPEnvConfig().create_envs(n_envs=6)["pusht_dp"][0]
+    try:
+        obs, _ = envs.reset(seed=list(range(6)))
+        starts = [dp_initial_state(seed) for seed in range(6)]
+        np.testing.assert_allclose(obs["agent_pos"], np.stack([s[:2] for s in starts]))
+        np.testing.assert_allclose(np.stack(envs.get_attr("initial_state")), np.stack(starts))
+    finally:
+        envs.close()
+
+
 def test_reset_from_stored_state_twice_is_identical(env):
     state = [300.0, 120.0, 200.0, 320.0, 1.0]
     obs_a, _ = env.reset(options={"state": state})

@@ -9,6 +9,7 @@ train rows), runs a third time (the finished cell is skipped), and checks the re
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 import re
@@ -26,7 +27,7 @@ from conftest import make_robomimic_like_dataset, subprocess_env, train_hooks_en
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import grid_cli, grid_plan, grid_runner, time_budget
+from lerobot_dinov3.experiments import grid_budget, grid_cli, grid_plan, grid_runner
 from lerobot_dinov3.experiments.cells import DONE, FAILED, PENDING, WEIGHTS_UNAVAILABLE, Cell
 
 TOKEN = "hf_gridsecret_0123456789abcdef"
@@ -115,12 +116,12 @@ def test_pusht_commands(tmp_path):
                 "action": {"shape": [2]}}  # fmt: skip
     (root / "meta" / "info.json").write_text(json.dumps({"features": features, "total_episodes": 3,
                                                          "total_frames": 60}))  # fmt: skip
-    save_init_states(root, {i: np.zeros(5) for i in range(3)})
+    # no meta/init_states.npz: Diffusion Policy's Push-T train rows are env seeds, not stored states
     plan = grid_plan.make_plan(grid_args(tmp_path / "runs", "--tasks", "pusht", "--datasets-dir", str(tmp_path),
                                         "--encoders", "dinov3_vits16", "--regimes", "finetune", "--steps", "5"))  # fmt: skip
     plan.scripts = {"lerobot-train": "lerobot-train", "lerobot-eval": "lerobot-eval"}
     cell = plan.cells[0]
-    assert plan.datasets["pusht"].root == root.resolve() and plan.episodes[("pusht", "train")] == 3
+    assert plan.datasets["pusht"].root == root.resolve() and plan.episodes[("pusht", "train")] == 6  # DP's n_train
     train = grid_plan.train_command(plan, cell, None)
     assert train[1].endswith("configs/pusht_dinov3_vits16_finetune.json")
     assert "--policy.pretrained_encoder=facebook/dinov3-vits16-pretrain-lvd1689m" in train
@@ -128,8 +129,58 @@ def test_pusht_commands(tmp_path):
     ev = grid_plan.eval_command(
         plan, cell, cell.train_dir / "checkpoints" / "000005", "train", cell.eval_dir("train", 5)
     )
-    assert "--env.type=pusht_dp" in ev and f"--env.init_states_path={root.resolve()}" in ev
-    assert not any(a.startswith(("--env.task", "--env.action_space")) for a in ev)
+    # DP's PushTImageRunner: train rows from env.seed(0..5), test rows from 100000..; neither replays the dataset
+    assert "--env.type=pusht_dp" in ev and "--seed=0" in ev and "--eval.n_episodes=6" in ev
+    assert not any(a.startswith(("--env.task", "--env.action_space", "--env.init_states_path")) for a in ev)
+    save_init_states(root, {i: np.zeros(5) for i in range(3)})  # stored states change nothing, nor cap the rows
+    plan = grid_plan.make_plan(grid_args(tmp_path / "runs", "--tasks", "pusht", "--datasets-dir", str(tmp_path),
+                                        "--encoders", "dinov3_vits16", "--regimes", "finetune", "--steps", "5",
+                                        "--train-episodes", "10"))  # fmt: skip
+    plan.scripts = {"lerobot-train": "lerobot-train", "lerobot-eval": "lerobot-eval"}
+    ev = grid_plan.eval_command(plan, cell, cell.train_dir / "checkpoints" / "000005", "train", cell.eval_dir("train", 5))  # fmt: skip
+    assert "--seed=0" in ev and "--eval.n_episodes=10" in ev and not any("init_states_path" in a for a in ev)
+
+
+def _flag(cmd: list[str], flag: str) -> str:
+    return next(a.split("=", 1)[1] for a in cmd if a.startswith(f"{flag}="))
+
+
+def test_processes_train_the_same_samples_as_one(tmp_path, lift_dataset, capsys):
+    """--processes N splits --batch-size over the processes (LeRobot's effective batch is batch_size x processes)
+    and keeps the steps: the same samples, so the same epochs, as one process."""
+    samples = {}
+    for processes in (1, 2):
+        plan = plan_for(tmp_path, lift_dataset, "--encoders", "resnet18", "--regimes", "scratch", "--epochs", "3",
+                        "--batch-size", "4", "--processes", str(processes))  # fmt: skip
+        plan.scripts["accelerate"] = "accelerate"
+        cmd = grid_plan.train_command(plan, plan.cells[0], None)
+        launched = int(_flag(cmd, "--num_processes")) if processes > 1 else 1
+        assert launched == processes and int(_flag(cmd, "--batch_size")) == 4 // processes
+        samples[processes] = int(_flag(cmd, "--steps")) * int(_flag(cmd, "--batch_size")) * launched
+    assert samples[1] == samples[2] == 26 * 4  # 3 epochs of 34 windows: ceil(102 / 4) steps of 4 samples
+    with pytest.raises(UserError, match="--batch-size 5 does not divide over --processes 2"):
+        plan_for(tmp_path, lift_dataset, "--batch-size", "5", "--processes", "2")
+    assert main(["grid", "--tasks", "lift", "--encoders", "resnet18", "--regimes", "scratch", "--dataset",
+                 f"lift={lift_dataset}", "--out", str(tmp_path / "r"), "--processes", "2", "--dry-run"]) == 0  # fmt: skip
+    out = capsys.readouterr().out
+    assert "--processes 2: each process trains on batch 16 (--batch_size), an effective batch of 32" in out
+    assert "--batch_size=16" in out and "--num_processes=2" in out
+
+
+def test_seeds_train_each_cell_once_per_seed(tmp_path, lift_dataset):
+    plan = plan_for(tmp_path, lift_dataset, "--encoders", "resnet18", "--regimes", "scratch", "--seeds", "0,2,0")
+    runs = tmp_path.resolve() / "runs"
+    assert [c.name for c in plan.cells] == ["lift/resnet18/scratch/seed0", "lift/resnet18/scratch/seed2"]
+    for cell, seed in zip(plan.cells, (0, 2), strict=True):
+        cmd = grid_plan.train_command(plan, cell, None)
+        assert cell.dir == runs / "lift" / "resnet18" / "scratch" / f"seed{seed}"
+        assert f"--seed={seed}" in cmd and f"--output_dir={cell.dir / 'train'}" in cmd
+        assert f"--job_name=lift_resnet18_scratch_seed{seed}" in cmd
+    unseeded = plan_for(tmp_path, lift_dataset, "--encoders", "resnet18", "--regimes", "scratch")
+    assert unseeded.cells[0].dir == runs / "lift" / "resnet18" / "scratch"  # the layout without --seeds
+    assert not any(a.startswith("--seed=") for a in grid_plan.train_command(unseeded, unseeded.cells[0], None))
+    with pytest.raises(UserError, match="--seeds expects a comma list of non-negative integers"):
+        plan_for(tmp_path, lift_dataset, "--seeds", "0,one")
 
 
 @pytest.mark.parametrize(
@@ -167,9 +218,11 @@ def test_unloadable_weights_are_reported_not_skipped(tmp_path, lift_dataset, cap
     code = main(["grid", "--tasks", "lift", "--encoders", "resnet18", "--regimes", "frozen", "--steps", "2",
                  "--dataset", f"lift={lift_dataset}", "--pretrained", f"resnet18={tmp_path / 'nowhere'}",
                  "--out", str(runs), "--no-progress"])  # fmt: skip
-    assert code == 0
+    assert code == 1  # a Table I cell that cannot train is not a finished grid
     out = capsys.readouterr().out
     assert "lift/resnet18/frozen: weights_unavailable" in out and "1 weights unavailable" in out
+    assert "grid: weights unavailable: lift/resnet18/frozen" in out
+    assert "hf auth login" in out and "--pretrained ENCODER=DIR" in out and f"resnet18: {tmp_path / 'nowhere'}" in out
     cell = Cell(runs.resolve(), "lift", "resnet18", "frozen")
     status = cell.status()
     assert status["status"] == WEIGHTS_UNAVAILABLE and "nowhere" in status["message"]
@@ -355,11 +408,10 @@ def test_killed_training_resumes_from_its_checkpoint(grid_runs):
     tail = [rates(resumed)[step] for step in range(SAVE_EVERY + 1, STEPS + 1)]
     assert tail == pytest.approx([peak * f for f in (0.854, 0.5, 0.146, 0.0)], rel=0.05, abs=1e-12), tail
     assert sorted(cell.checkpoints()) == [4, 8]
-    # A budgeted recipe times its steps from these lines, per lerobot-train run: here one checkpoint each.
-    log = cell.logs_dir / "train.log"
-    assert [sorted(run) for run in time_budget.checkpoint_times(log)] == [[SAVE_EVERY], [STEPS]]
-    with pytest.raises(UserError, match=rf"logged 1 checkpoint\(s\) \[{STEPS}\]"):
-        time_budget.newest_timing(log)
+    # `--budget-min` times a run's steps from the checkpoints lerobot-train writes: here one per run.
+    assert grid_budget.time_steps(cell, after=0).seconds_per_step > 0
+    with pytest.raises(UserError, match=rf"after step {SAVE_EVERY} saved 1 checkpoint\(s\) \[{STEPS}\]"):
+        grid_budget.time_steps(cell, after=SAVE_EVERY)
 
 
 @pytest.mark.slow
@@ -373,6 +425,13 @@ def test_grid_evaluates_test_and_train_rows(grid_runs):
         # Exactly the episodes asked for, once each: an evaluation a kill interrupted was redone from scratch.
         assert info["overall"]["n_episodes"] == 2 and len(info["per_task"][0]["metrics"]["successes"]) == 2
         assert len(list((cell.eval_dir(split, STEPS) / "videos").rglob("*.mp4"))) == 2
+        # beside it, what the grid ran: seeds, episodes, sampler (--eval-arg overrides the checkpoint's), step
+        provenance = json.loads((cell.eval_dir(split, STEPS) / "provenance.json").read_text())
+        first = 100000 if split == "test" else 0
+        assert provenance["seeds"] == {"first": first, "last": first + 1} and provenance["n_episodes"] == 2
+        assert provenance["checkpoint_step"] == STEPS and provenance["sampler"]["num_inference_steps"] == 4
+        assert isinstance(provenance["sampler"]["noise_scheduler_type"], str) and provenance["device"] == "cpu"
+        assert provenance["initial_states"]["kind"] == ("seeds" if split == "test" else "dataset initial states")
         log = (cell.logs_dir / f"eval_{split}_step_{STEPS:06d}.log").read_text()
         assert ("--seed=100000" in log) == (split == "test")
         assert ("--env.init_states_path=" in log) == (split == "train")
@@ -471,6 +530,122 @@ def test_finished_evals_are_not_redone(tmp_path, lift_dataset):
     assert sorted(cell.evals()) == [("test", 2), ("test", 4), ("train", 2), ("train", 4)]
     grid_runner.eval_cell(plan, cell, grid_runner.Progress(1, enabled=False), dict(os.environ))
     assert len(calls.read_text().splitlines()) == 3  # all finished: nothing is run again
+
+
+FAKE_TRAIN = """
+import json, os, pathlib, sys
+args = dict(a[2:].split("=", 1) for a in sys.argv[1:] if a.startswith("--") and "=" in a)
+open(os.environ["FAKE_CALLS"], "a").write(" ".join(sys.argv[1:]) + "\\n")
+root = pathlib.Path(args["output_dir"]) / "checkpoints"
+steps, every = int(args["steps"]), int(args["save_freq"])
+for step in sorted({*range(every, steps + 1, every), steps}):
+    print(f"step:{step} loss:0.1", flush=True)
+    ckpt = root / f"{step:06d}"
+    (ckpt / "pretrained_model").mkdir(parents=True)
+    (ckpt / "training_state").mkdir()
+    policy = {"type": "diffusion_dinov3", "noise_scheduler_type": "DDIM", "num_inference_steps": 10, "device": "cpu"}
+    (ckpt / "pretrained_model" / "config.json").write_text(json.dumps(policy))
+    (ckpt / "pretrained_model" / "model.safetensors").write_text("")
+    train = {"seed": int(args.get("seed", 42)), "policy": policy, "wandb": {"enable": False}}
+    (ckpt / "pretrained_model" / "train_config.json").write_text(json.dumps(train))
+    (ckpt / "training_state" / "training_step.json").write_text(json.dumps({"step": step}))
+    if (root / "last").is_symlink():
+        (root / "last").unlink()
+    (root / "last").symlink_to(ckpt.name)
+print("End of training", flush=True)
+"""
+# Successes per checkpoint: step // 2 + 2 x the training seed, at most the episodes (seed 0: 1, 2; seed 1: 3, 4).
+FAKE_EVAL = """
+import json, os, pathlib, sys
+args = dict(a[2:].split("=", 1) for a in sys.argv[1:] if a.startswith("--") and "=" in a)
+open(os.environ["FAKE_CALLS"], "a").write(" ".join(sys.argv[1:]) + "\\n")
+model = pathlib.Path(args["policy.path"])
+step = json.loads((model.parent / "training_state" / "training_step.json").read_text())["step"]
+seed = json.loads((model / "train_config.json").read_text())["seed"]
+n = int(args["eval.n_episodes"])
+successes = min(n, step // 2 + 2 * seed)
+out = pathlib.Path(args["output_dir"])
+out.mkdir(parents=True, exist_ok=True)
+overall = {"n_episodes": n, "pc_success": 100.0 * successes / n, "avg_max_reward": successes / n}
+(out / "eval_info.json").write_text(json.dumps({"overall": overall}))
+"""
+
+
+def fake_scripts(tmp_path: Path) -> dict[str, str]:
+    """Stand-ins for lerobot-train (checkpoints as LeRobot lays them out) and lerobot-eval (an eval_info.json)."""
+    scripts = {}
+    for name, body in (("lerobot-train", FAKE_TRAIN), ("lerobot-eval", FAKE_EVAL)):
+        path = tmp_path / f"fake-{name}"
+        path.write_text(f"#!{sys.executable}{body}")
+        path.chmod(0o755)
+        scripts[name] = str(path)
+    return scripts
+
+
+def test_a_seeded_grid_reports_each_seed_and_their_aggregate(tmp_path, lift_dataset, monkeypatch):
+    """`grid --seeds 0,1` trains the cell once per seed (lerobot-train --seed=K, in seed<K>/), records each
+    evaluation's provenance, and the report shows every seed's final / max / mean-of-last-k and their aggregate."""
+    from lerobot_dinov3.stats import t_interval, wilson_interval
+
+    monkeypatch.setattr(grid_cli, "find_scripts", lambda args: fake_scripts(tmp_path))
+    calls = tmp_path / "calls.txt"
+    monkeypatch.setenv("FAKE_CALLS", str(calls))
+    runs = tmp_path / "runs"
+    argv = ["grid", "--tasks", "lift", "--encoders", "resnet18", "--regimes", "scratch", "--dataset",
+            f"lift={lift_dataset}", "--out", str(runs), "--steps", "4", "--save-every", "2", "--eval-episodes", "4",
+            "--seeds", "0,1", "--no-progress", "--eval-arg=--policy.num_inference_steps=5"]  # fmt: skip
+    code, output = main_captured(argv)
+    assert code == 0, output
+    assert "2 done" in output
+    trains = [line for line in calls.read_text().splitlines() if "--config_path=" in line]
+    assert len(trains) == 2 and all(f"--seed={k}" in t and f"scratch/seed{k}/train" in t for k, t in enumerate(trains))
+    cells = [Cell(runs.resolve(), "lift", "resnet18", "scratch", seed) for seed in (0, 1)]
+    assert all(cell.is_done() for cell in cells)
+    assert json.loads((runs / "grid.json").read_text())["cells"] == [["lift", "resnet18", "scratch", 0],
+                                                                     ["lift", "resnet18", "scratch", 1]]  # fmt: skip
+    code, status = main_captured(["grid", "--status", str(runs)])
+    assert code == 0 and re.search(r"lift/resnet18/scratch/seed1 +done +4 steps; test success 4/4", status), status
+
+    # provenance.json beside every eval_info.json: what ran, read from the command and the checkpoint
+    test = json.loads((cells[1].eval_dir("test", 4) / "provenance.json").read_text())
+    assert test["seeds"] == {"first": 100000, "last": 100003} and test["n_episodes"] == 4
+    assert test["initial_states"] == {"kind": "seeds"} and test["checkpoint_step"] == 4 and test["training_seed"] == 1
+    assert test["sampler"] == {"noise_scheduler_type": "DDIM", "num_inference_steps": 5}  # --eval-arg overrides
+    assert test["code_revision"] and test["machine"]["cpu"] and test["device"] == "cpu"
+    train = json.loads((cells[0].eval_dir("train", 2) / "provenance.json").read_text())
+    assert train["seeds"] == {"first": 0, "last": 1} and train["n_episodes"] == 2
+    assert train["initial_states"]["kind"] == "dataset initial states" and train["initial_states"]["stored"] == 2
+
+    code, output = main_captured(["report", str(runs), "--no-plots", "--last-k", "10"])
+    assert code == 0, output
+    md = (runs / "report" / "report.md").read_text()
+    # Table I: the final checkpoints' test episodes of both seeds pooled (2/4 and 4/4)
+    low, high = wilson_interval(6, 8)
+    assert f"0.75 [{low:.2f}, {high:.2f}] (6/8, 2 seeds) · paper 1.00" in md
+    assert "- Lift test rows: 4 episodes from seeds 100000-100003; sampler DDIM, 5 steps" in md
+    rows = {(r["split"], r["seed"]): r for r in csv.DictReader((runs / "report" / "seeds.csv").open())}
+    assert sorted(rows) == [("test", "0"), ("test", "1"), ("test", "all"), ("train", "0"), ("train", "1"),
+                            ("train", "all")]  # fmt: skip
+    seed0, seed1, both = rows[("test", "0")], rows[("test", "1")], rows[("test", "all")]
+    assert (float(seed0["final"]), float(seed0["max"]), float(seed0["mean_last_k"])) == (0.5, 0.5, 0.375)
+    assert (float(seed1["final"]), float(seed1["max"]), float(seed1["mean_last_k"])) == (1.0, 1.0, 0.875)
+    assert float(both["final"]) == 0.75 and both["final_interval"] == "Wilson, 6/8 pooled"
+    assert (float(both["final_ci_low"]), float(both["final_ci_high"])) == pytest.approx((low, high), abs=1e-4)
+    assert float(both["mean_last_k"]) == 0.625 and float(both["mean_last_k_sd"]) == pytest.approx(0.3536, abs=1e-4)
+    t_low, _ = t_interval([0.375, 0.875])
+    assert float(both["mean_last_k_ci_low"]) == pytest.approx(max(0.0, t_low), abs=1e-4)
+    assert both["last_k_checkpoints"] == "2" and both["paper"] == "1.00"
+    # the Markdown: one row per seed, then the aggregate over both
+    seed_lines = [line for line in md.splitlines() if line.startswith("| Lift | ResNet18 | No Pretrained | test |")]
+    assert [line.split(" | ")[5] for line in seed_lines] == ["0", "1", "**all 2**"]
+    assert "0.75 ± 0.35 [" in seed_lines[2] and "(Wilson, 6/8 pooled)" in seed_lines[2] and "t over seeds" in md
+    cells_csv = list(csv.DictReader((runs / "report" / "cells.csv").open()))
+    assert {(r["seed"], r["eval_seeds"]) for r in cells_csv if r["split"] == "test"} == {("0", "100000-100003"),
+                                                                                          ("1", "100000-100003")}  # fmt: skip
+    # k is the report's: with the last 1 checkpoint, the mean of the last k is the final checkpoint
+    main_captured(["report", str(runs), "--no-plots", "--last-k", "1"])
+    rows = {(r["split"], r["seed"]): r for r in csv.DictReader((runs / "report" / "seeds.csv").open())}
+    assert float(rows[("test", "all")]["mean_last_k"]) == 0.75
 
 
 def test_a_finished_cell_asked_for_more_steps_trains_on(tmp_path, lift_dataset, monkeypatch):

@@ -200,7 +200,8 @@ def cluster_runs(tmp_path_factory, real_lift_dataset, pretrained_dirs):
     hold = train_hooks_env(hold=held, hold_under=scratch.dir, hang_at_exit_under=frozen.dir)
     with (root / "jobs.log").open("w") as log:
         proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.cli", *argv, "--launcher", "submitit-local",
-                                 "--processes", "2", "--train-exit-grace", str(EXIT_GRACE_S)], env=subprocess_env(**hold),
+                                 "--processes", "2", "--batch-size", "4", "--train-exit-grace", str(EXIT_GRACE_S)],
+                                env=subprocess_env(**hold),
                                 stdout=log, stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
         try:
             deadline = time.monotonic() + 600
@@ -248,6 +249,7 @@ def test_cells_run_as_concurrent_jobs_and_a_preempted_one_resumes(cluster_runs, 
         state = json.loads((cell.checkpoints()[STEPS] / "training_state" / "training_step.json").read_text())
         assert state["num_processes"] == 2 and state["step"] == STEPS
         assert holder(cell.dir) is None
+    # --batch-size 4 over 2 processes: lerobot-train's 2 per process, the effective batch the grid planned for
     assert "Effective batch size: 2 x 2 = 4" in (scratch.logs_dir / "train.log").read_text()
     frozen = Cell(runs, "lift", "resnet18", "frozen")
     # The frozen cell's run did all its work and never exited: the grid ended it, and every process of it, and

@@ -89,6 +89,13 @@ def test_report_table_in_table_i_layout(runs, capsys):
     links = re.findall(r"\]\(([^)]+\.mp4)\)", md)
     assert len(links) == 2 and all((out / link).resolve().is_file() for link in links)
     assert "Report:" in capsys.readouterr().out
+    # Folders without the grid's provenance.json (evaluated before it wrote one) report as before, the protocol
+    # said to be assumed; one unseeded run per cell: its own row in the seeds table, no aggregate.
+    assert "4 evaluation(s) have no provenance.json" in md and "assumed test rows from seeds 100000.." in md
+    seeds = [r for r in read_csv(out / "seeds.csv") if (r["task"], r["split"]) == ("lift", "test")]
+    assert [(r["seed"], r["final"], r["max"], r["mean_last_k"], r["last_k_checkpoints"]) for r in seeds] == [
+        ("config's", "0.8000", "0.8000", "0.5500", "2")
+    ]
 
 
 def test_report_csv_files(runs):

@@ -4,10 +4,12 @@ LIGHT on purpose: LeRobot imports the plugin, and so this module, at the start o
 here imports robosuite, mujoco, gym-pusht or pygame; `create_envs` imports the env modules only when envs
 are actually built, and the simulators themselves are created inside each vector-env worker.
 
-Evaluating from dataset initial states ("train" rows): pass `--env.init_states_path=<dataset root or
-.npz>`; the episode seeded `s` then starts from stored state number `s % n_states` (in episode-index
-order), so `--seed=0 --eval.n_episodes=N` replays the first N dataset episodes' initial states. Without it,
-seeds give the usual random initial states ("test" rows: `--seed=100000`).
+Evaluating from dataset initial states: pass `--env.init_states_path=<dataset root or .npz>`; the episode
+seeded `s` then starts from stored state number `s % n_states` (in episode-index order), so `--seed=0
+--eval.n_episodes=N` replays the first N dataset episodes' initial states. That is Diffusion Policy's robomimic
+"train" rows (`train_start_idx: 0`). Without it, seeds give the env's own seeded initial states: the "test"
+rows (`--seed=100000`), and on Push-T also Diffusion Policy's train rows (its `PushTImageRunner` seeds the env
+with 0..5: `--seed=0 --eval.n_episodes=6`, no init_states_path).
 """
 
 from __future__ import annotations
@@ -154,7 +156,8 @@ class PushtDPEnvConfig(_GymKwargsFromFields, EnvConfig):
     fps: int = layout.PUSHT_FPS
     episode_length: int = layout.PUSHT_MAX_STEPS
     visualization_size: int = 384  # size of the rendered video frames only; observations stay 96x96
-    init_states_path: str | None = None  # dataset root or .npz with 5-d episode_<i> states ("train" rows)
+    # dataset root or .npz with 5-d episode_<i> states: the demos' own starts (DP's Push-T train rows are seeds 0..5)
+    init_states_path: str | None = None
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
     _GYM_KWARGS: ClassVar[dict[str, str]] = {"visualization_size": "visualization_size"}

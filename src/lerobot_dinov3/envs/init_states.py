@@ -1,8 +1,10 @@
 """Initial simulator states stored with a dataset, for evaluating from the dataset's own episodes.
 
-The paper's "train" rows evaluate a policy from the initial states of the training demos. The dataset
-converters store one initial state per episode in `<dataset root>/meta/init_states.npz`: one array per
-episode, named `episode_<episode_index>`, holding that episode's first simulator state:
+Diffusion Policy's robomimic "train" rows (and so the paper's) evaluate a policy from the initial states of
+the training demos; its Push-T train rows are env seeds 0..5 instead (envs/pusht_env.py), which these states
+can stand beside. The dataset converters store one initial state per episode in `<dataset
+root>/meta/init_states.npz`: one array per episode, named `episode_<episode_index>`, holding that episode's
+first simulator state:
 
 - robomimic tasks: robosuite's flattened MuJoCo state (`env.sim.get_state().flatten()`, Lift 32 / Can 71 /
   Square 45 values: time, qpos, qvel),

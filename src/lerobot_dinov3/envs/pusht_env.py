@@ -8,10 +8,14 @@ Differences from LeRobot's built-in `pusht` env, and why:
   episode; gym-pusht's own `reset(seed)` draws from a PCG64 generator instead and would give other states.
 - `info["score"]`: DP's score, the running max over the episode of clip(coverage / 0.95, 0, 1). The
   per-step reward is clip(coverage / 0.95), so LeRobot's `avg_max_reward` equals DP's mean score.
-- Stored states (`reset(options={"state": s})`, init_states.npz) use the same legacy order, as DP's
-  "train" evaluation does with the first `state` row of each zarr episode. Because the angle is applied
-  after the position (rotating about the centre of gravity), the block's resulting body position is not
-  `s[2:4]`: store the state an episode was *reset with* (`initial_state`), never `get_state()`.
+- Diffusion Policy's Push-T "train" rows are seeded too: its `PushTImageRunner` calls `env.seed(seed)` for
+  seeds `train_start_seed + i` (0..5, n_train 6), as for the test rows from `test_start_seed` 100000; it
+  never replays dataset states on Push-T (its robomimic runner does). So `lerobot-eval --seed=0
+  --eval.n_episodes=6` is DP's train rows here.
+- Stored states (`reset(options={"state": s})`, init_states.npz, `init_states_path`) start episodes from
+  the demos' own first states instead, with the same legacy order. Because the angle is applied after the
+  position (rotating about the centre of gravity), the block's resulting body position is not `s[2:4]`:
+  store the state an episode was *reset with* (`initial_state`), never `get_state()`.
 - `import gym_pusht` at module top: async eval workers unpickle the factory below, which imports this
   module, which registers gym-pusht in that worker (LeRobot's built-in factory never does, hence its
   `NamespaceNotFound` in async mode).

@@ -1,9 +1,10 @@
 """A grid cell on disk: where its training, evaluations, logs and status live, shared by grid and report.
 
     RUNS_DIR/grid.json                               what the last `grid` call asked for (for the report)
-    RUNS_DIR/<task>/<encoder>/<regime>/
+    RUNS_DIR/<task>/<encoder>/<regime>/              a cell (with `grid --seeds`: one per seed, in seed<k>/)
         train/                                       lerobot-train --output_dir (checkpoints/<step>/...)
         eval/<split>_step_<N>/eval_info.json         lerobot-eval --output_dir (+ videos/)
+        eval/<split>_step_<N>/provenance.json        what the grid evaluated: seeds, episodes, sampler, step, machine
         logs/train.log, logs/eval_<split>_step_<N>.log
         status.json                                  the cell's last state: pending / running / failed / weights_unavailable / done
         lock.json                                    held (flock) by the process running the cell (cell_lock.py)
@@ -16,7 +17,6 @@ The status is a file, not a guess from what exists, so a report can tell "weight
 from __future__ import annotations
 
 import json
-import os
 import re
 import time
 from dataclasses import dataclass
@@ -31,14 +31,14 @@ NOT_RUN = "not_run"
 
 GRID_MANIFEST = "grid.json"
 _EVAL_DIR = re.compile(r"^(?P<split>[a-z]+)_step_(?P<step>\d+)$")
+_SEED_DIR = re.compile(r"^seed\d+$")
 
 
 def write_json_atomic(path: Path, data: dict) -> None:
-    """Write via a temp file + rename, so a killed run never leaves a half-written status behind."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
+    """A status or record as JSON, never half-written (atomic_output.atomic_write_text)."""
+    from lerobot_dinov3.atomic_output import atomic_write_text
+
+    atomic_write_text(path, json.dumps(data, indent=1, sort_keys=True) + "\n")
 
 
 def _in_cell_dir(name: str) -> property:
@@ -48,18 +48,27 @@ def _in_cell_dir(name: str) -> property:
 
 @dataclass(frozen=True)
 class Cell:
+    """One training run of a grid cell: the cell itself, or with `grid --seeds` one training seed of it."""
+
     runs_dir: Path
     task: str
     encoder: str
     regime: str
+    seed: int | None = None  # --seeds: the lerobot-train --seed; None: the config's, in the cell's own dir
 
     @property
     def name(self) -> str:
-        return f"{self.task}/{self.encoder}/{self.regime}"
+        return f"{self.task}/{self.encoder}/{self.regime}" + ("" if self.seed is None else f"/seed{self.seed}")
+
+    @property
+    def key(self) -> tuple:
+        """How grid.json lists it: (task, encoder, regime), with the seed after them for a seeded run."""
+        return (self.task, self.encoder, self.regime) + (() if self.seed is None else (self.seed,))
 
     @property
     def dir(self) -> Path:
-        return self.runs_dir / self.task / self.encoder / self.regime
+        base = self.runs_dir / self.task / self.encoder / self.regime
+        return base if self.seed is None else base / f"seed{self.seed}"
 
     train_dir = _in_cell_dir("train")
     logs_dir = _in_cell_dir("logs")
@@ -142,11 +151,17 @@ class Cell:
 
 
 def cells_under(runs_dir: Path) -> list[Cell]:
-    """Every cell directory under RUNS_DIR (three levels: task/encoder/regime with a status or train dir)."""
+    """Every cell directory under RUNS_DIR with a status: task/encoder/regime, and its seed<k>/ runs."""
     cells = []
     for status in sorted(runs_dir.glob("*/*/*/status.json")):
         regime_dir = status.parent
         cells.append(Cell(runs_dir, regime_dir.parent.parent.name, regime_dir.parent.name, regime_dir.name))
+    for status in sorted(runs_dir.glob("*/*/*/seed*/status.json")):
+        seed_dir = status.parent
+        if _SEED_DIR.match(seed_dir.name):
+            regime_dir = seed_dir.parent
+            task, encoder = regime_dir.parent.parent.name, regime_dir.parent.name
+            cells.append(Cell(runs_dir, task, encoder, regime_dir.name, int(seed_dir.name[len("seed") :])))
     return cells
 
 

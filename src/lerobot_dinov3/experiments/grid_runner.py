@@ -190,6 +190,7 @@ def _nothing_left_but_exit(cell: Cell, final: int) -> bool:
 
 def eval_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[str, str]:
     from lerobot_dinov3.experiments.logged_run import run_logged
+    from lerobot_dinov3.experiments.provenance import eval_provenance, write_provenance
 
     checkpoints = cell.checkpoints()
     for step in plan.eval_steps[cell.task]:
@@ -204,7 +205,11 @@ def eval_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[st
             log = cell.logs_dir / f"eval_{split}_step_{step:06d}.log"
             cell.set_status(RUNNING, f"evaluating {split} rows at step {step}")
             progress.note(f"{cell.name} eval {split} @{step}")
-            code = run_logged(eval_command(plan, cell, checkpoints[step], split, out), log, env)
+            cmd = eval_command(plan, cell, checkpoints[step], split, out)
+            # Before the evaluation, so a folder with eval_info.json always has it (provenance.py).
+            states = plan.datasets[cell.task].init_states
+            write_provenance(out, eval_provenance(checkpoints[step], split, cmd, states))
+            code = run_logged(cmd, log, env)
             if code != 0 or not (out / "eval_info.json").is_file():
                 return (
                     FAILED,
@@ -305,7 +310,13 @@ def run_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> str:
         if problem:
             cell.set_status(WEIGHTS_UNAVAILABLE, problem, source=source)
             return WEIGHTS_UNAVAILABLE
-    status, message = train_cell(plan, cell, progress, env)
+    status, message = "", ""
+    if plan.args.budget_min:
+        from lerobot_dinov3.experiments.grid_budget import budgeted_plan
+
+        plan, status, message = budgeted_plan(plan, cell, lambda p: train_cell(p, cell, progress, env), progress.write)
+    if not status:
+        status, message = train_cell(plan, cell, progress, env)
     if not status and plan.args.train_only:
         steps = plan.steps[cell.task]
         cell.set_status(PENDING, f"trained to step {steps}; not evaluated (--train-only)", trained_steps=steps)
@@ -350,7 +361,7 @@ def run_locked_cell(
 def write_manifest(plan: Plan) -> None:
     """Record what was asked, merged with earlier calls, so the report can show cells not run yet."""
     manifest = read_manifest(plan.runs_dir)
-    cells = {tuple(c) for c in manifest.get("cells", [])} | {(c.task, c.encoder, c.regime) for c in plan.cells}
+    cells = {tuple(c) for c in manifest.get("cells", [])} | {c.key for c in plan.cells}
     runs = manifest.get("runs", [])
     runs.append(
         {
@@ -361,6 +372,8 @@ def write_manifest(plan: Plan) -> None:
             "splits": plan.splits,
             "episodes": {f"{t}/{s}": n for (t, s), n in plan.episodes.items()},
             "batch_size": plan.args.batch_size,
+            "processes": plan.args.processes,
+            "seeds": sorted({c.seed for c in plan.cells if c.seed is not None}) or None,
             "device": plan.args.device,
             "datasets": {t: str(d.root) for t, d in plan.datasets.items()},
             "pretrained": plan.pretrained,

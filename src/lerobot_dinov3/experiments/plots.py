@@ -1,7 +1,8 @@
 """PNG plots of success against training steps: one per cell, plus an overview of all cells.
 
 Success rates are drawn with their 95% Wilson intervals (a 2/10 and a 20/100 are not the same evidence);
-Push-T cells add the coverage score; the paper's Table I value is a dotted line per split. matplotlib's
+Push-T cells add the coverage score; the paper's Table I value is a dotted line per split; a cell trained
+with several seeds draws one curve per seed in the overview. matplotlib's
 Agg backend is selected explicitly, so plotting works on headless machines and in CI.
 """
 
@@ -13,6 +14,7 @@ from lerobot_dinov3.experiments.paper_table import ARCHITECTURES, REGIME_LABELS,
 from lerobot_dinov3.experiments.results import CellResults, ci
 
 SPLIT_COLORS = {"test": "tab:blue", "train": "tab:orange"}
+SEED_MARKERS = ("o", "^", "s", "v", "D", "P")
 
 
 def _pyplot():
@@ -29,28 +31,14 @@ def _title(res: CellResults) -> str:
     return f"{TASK_LABELS[cell.task]} · {ARCHITECTURES[cell.encoder][0]} · {REGIME_LABELS[cell.regime]}"
 
 
-def _draw(ax, res: CellResults, splits: tuple[str, ...] = ("test", "train"), legend: bool = True) -> None:
+def _draw(ax, runs: list[CellResults], splits: tuple[str, ...] = ("test", "train"), legend: bool = True) -> None:
+    res = runs[0]
     pusht = res.cell.task == "pusht"
     for split in splits:
-        curve = res.curve(split)
         color = SPLIT_COLORS[split]
-        if curve:
-            steps = [s for s, _ in curve]
-            rates = [r.success_rate for _, r in curve]
-            lows = [max(0.0, rate - ci(r)[0]) for (_, r), rate in zip(curve, rates, strict=True)]
-            highs = [max(0.0, ci(r)[1] - rate) for (_, r), rate in zip(curve, rates, strict=True)]
-            ax.errorbar(
-                steps, rates, yerr=[lows, highs], color=color, marker="o", capsize=3, label=f"{split} success (95% CI)"
-            )
-            if pusht:
-                ax.plot(
-                    steps,
-                    [r.avg_max_reward for _, r in curve],
-                    color=color,
-                    linestyle="--",
-                    marker="s",
-                    label=f"{split} coverage",
-                )
+        for i, run in enumerate(runs):  # seeds of a cell: one marker each
+            suffix = f" seed {run.seed_label}" if len(runs) > 1 else ""
+            _draw_run(ax, run, split, color, pusht, suffix, SEED_MARKERS[i % len(SEED_MARKERS)])
         paper = paper_value(res.cell.task, res.cell.encoder, split, res.cell.regime)
         if paper is not None:
             ax.axhline(paper, color=color, linestyle=":", linewidth=1, label=f"paper {split}")
@@ -58,17 +46,46 @@ def _draw(ax, res: CellResults, splits: tuple[str, ...] = ("test", "train"), leg
     ax.set_xlabel("training step")
     ax.set_ylabel("coverage / success" if pusht else "success rate")
     ax.grid(alpha=0.3)
-    if not res.evals:
+    if not any(run.evals for run in runs):
         ax.text(0.5, 0.5, res.state.replace("_", " "), ha="center", va="center", transform=ax.transAxes)
     if legend:
         ax.legend(fontsize=7, loc="best")
 
 
+def _draw_run(ax, res: CellResults, split: str, color: str, pusht: bool, suffix: str, marker: str) -> None:
+    curve = res.curve(split)
+    if not curve:
+        return
+    steps = [s for s, _ in curve]
+    rates = [r.success_rate for _, r in curve]
+    lows = [max(0.0, rate - ci(r)[0]) for (_, r), rate in zip(curve, rates, strict=True)]
+    highs = [max(0.0, ci(r)[1] - rate) for (_, r), rate in zip(curve, rates, strict=True)]
+    ax.errorbar(
+        steps,
+        rates,
+        yerr=[lows, highs],
+        color=color,
+        marker=marker,
+        capsize=3,
+        label=f"{split}{suffix} success (95% CI)",
+    )
+    if pusht:
+        ax.plot(
+            steps,
+            [r.avg_max_reward for _, r in curve],
+            color=color,
+            linestyle="--",
+            marker=marker,
+            mfc="none",
+            label=f"{split}{suffix} coverage",
+        )
+
+
 def plot_cell(res: CellResults, path: Path) -> Path:
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5, 3.4), dpi=110)
-    _draw(ax, res)
-    ax.set_title(_title(res), fontsize=10)
+    _draw(ax, [res])
+    ax.set_title(_title(res) + ("" if res.cell.seed is None else f" · seed {res.cell.seed}"), fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
@@ -85,12 +102,12 @@ def plot_overview(rows: list[tuple[str, str]], regimes: list[str], results: dict
     for i, (task, encoder) in enumerate(rows):
         for j, regime in enumerate(regimes):
             ax = axes[i][j]
-            res = results.get((task, encoder, regime))
-            if res is None:
+            runs = results.get((task, encoder, regime))
+            if not runs:
                 ax.text(0.5, 0.5, "not run", ha="center", va="center", transform=ax.transAxes)
                 ax.set_xticks([])
             else:
-                _draw(ax, res, legend=(i == 0 and j == 0))
+                _draw(ax, runs, legend=(i == 0 and j == 0))
             ax.set_title(f"{TASK_LABELS[task]} · {ARCHITECTURES[encoder][0]} · {REGIME_LABELS[regime]}", fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

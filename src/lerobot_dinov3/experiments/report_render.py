@@ -8,8 +8,8 @@ import os
 from pathlib import Path
 
 from lerobot_dinov3.experiments.cells import DONE
-from lerobot_dinov3.experiments.paper_table import PAPER_ROLLOUTS, REGIME_LABELS
-from lerobot_dinov3.experiments.report_tables import STATE_TEXT, TABLE_COLUMNS, budget_lines
+from lerobot_dinov3.experiments.paper_table import ARCHITECTURES, PAPER_ROLLOUTS, REGIME_LABELS, TASK_LABELS
+from lerobot_dinov3.experiments.report_tables import STATE_TEXT, TABLE_COLUMNS, budget_lines, protocol_lines
 
 
 def _md_escape(text: str) -> str:
@@ -42,7 +42,60 @@ def _rel(path: Path, start: Path) -> str:
     return Path(os.path.relpath(path, start)).as_posix()
 
 
-def markdown_report(runs_dir: Path, out: Path, results: dict, rows: list[dict], select: str, plots: dict) -> str:
+def _value(row: dict, key: str) -> str:
+    return f"{float(row[key]):.2f}" if row.get(key) else "n/a"
+
+
+def _spread(row: dict, key: str, interval: str) -> str:
+    """'0.85 ± 0.07 [0.21, 1.00] (t over seeds)' from a seeds row's fields."""
+    text = _value(row, key)
+    if row.get(f"{key}_sd"):
+        text += f" ± {float(row[f'{key}_sd']):.2f}"
+    if row.get(f"{key}_ci_low"):
+        text += f" [{float(row[f'{key}_ci_low']):.2f}, {float(row[f'{key}_ci_high']):.2f}]"
+    return text + (f" ({interval})" if interval else "")
+
+
+def _checkpoints(count: str) -> str:
+    return f"{count} checkpoint" + ("" if count == "1" else "s")
+
+
+SEED_TABLE = ["Task", "Architecture", "Regime", "Split", "Metric", "Seed", "Final checkpoint", "Max over checkpoints",
+              "Mean of the last k", "Paper"]  # fmt: skip
+
+
+def seed_table(rows: list[dict[str, str]]) -> str:
+    """The seeds rows (report_tables.seed_rows) as Markdown: one row per seed, then their aggregate."""
+    lines = ["| " + " | ".join(SEED_TABLE) + " |", "|" + "---|" * len(SEED_TABLE)]
+    for row in rows:
+        label = ARCHITECTURES[row["encoder"]][0]
+        if row["seed"] == "all":
+            seed = f"**all {row['runs']}**"
+            final = _spread(row, "final", row["final_interval"])
+            best = _spread(row, "max", "t over seeds")
+            last = _spread(row, "mean_last_k", "t over seeds") + f", {_checkpoints(row['last_k_checkpoints'])} each"
+        else:
+            seed = row["seed"]
+            final = _spread(row, "final", row["final_interval"]) + f" @ {row['final_step']}"
+            best = f"{_value(row, 'max')} @ {row['max_step']}"
+            last = f"{_value(row, 'mean_last_k')} over {_checkpoints(row['last_k_checkpoints'])}"
+        cells = [TASK_LABELS[row["task"]], label, REGIME_LABELS[row["regime"]], row["split"], row["metric"], seed,
+                 final, best, last, row.get("paper", "")]  # fmt: skip
+        lines.append("| " + " | ".join(_md_escape(c) for c in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def markdown_report(
+    runs_dir: Path,
+    out: Path,
+    results: dict,
+    rows: list[dict],
+    select: str,
+    plots: dict,
+    seeds: list[dict] | None = None,
+    last_k: int = 10,
+) -> str:
+    protocol = protocol_lines(results)
     parts = [
         "# Results in the layout of Table I",
         "",
@@ -51,14 +104,31 @@ def markdown_report(runs_dir: Path, out: Path, results: dict, rows: list[dict], 
         "Push-T cells add the coverage score (LeRobot's `avg_max_reward`, Diffusion Policy's Push-T `mean_score`): "
         "the paper's Push-T numbers are most likely that score, so compare them with our coverage. "
         f"The paper's values come from {PAPER_ROLLOUTS['test']} test and {PAPER_ROLLOUTS['train']} train rollouts "
-        "per cell after 100 epochs. Test rows start from seeds 100000.., train rows from the dataset's initial states.",
+        "per cell after 100 epochs. Over several training seeds (`grid --seeds`) a cell pools its seeds' episodes.",
         "",
         "**Budget of these runs**" if results else "",
         *budget_lines(runs_dir, results),
         "",
+        "**How they were evaluated** (each evaluation's provenance.json)" if protocol else "",
+        *protocol,
+        "",
         markdown_table(rows),
     ]
-    problems = [r for r in sorted(results.values(), key=lambda r: r.cell.name) if r.state != DONE]
+    if seeds:
+        parts += [
+            f"## Per training seed: the final checkpoint, and Diffusion Policy's max and mean of the last {last_k}",
+            "",
+            "Per cell, split and metric: each seed's final checkpoint, its max over the evaluated checkpoints and "
+            f"the mean of its last {last_k} evaluated ones (Diffusion Policy's Table 2 reports max / mean of the "
+            "last 10, over 3 seeds); then, over two or more seeds, each as mean ± sd over seeds with a 95% interval. "
+            "The final success's interval is Wilson's on the seeds' episodes pooled (rollout noise only; the sd shows "
+            "how far the seeds differ); the others' are Student-t over seeds (mean ± t·sd/√n, clipped to [0, 1]), "
+            "wide for few seeds. The paper's value stands on the metric it reports (Push-T: coverage).",
+            "",
+            seed_table(seeds),
+        ]
+    every_run = [run for runs in results.values() for run in runs]
+    problems = [r for r in sorted(every_run, key=lambda r: r.cell.name) if r.state != DONE]
     if problems:
         parts += ["## Cells without a complete result", ""]
         for res in problems:
@@ -77,7 +147,7 @@ def markdown_report(runs_dir: Path, out: Path, results: dict, rows: list[dict], 
                 parts.append(f"![{'/'.join(key)}]({_rel(path, out)})")
         parts.append("")
     video_lines = []
-    for _, res in sorted(results.items()):
+    for res in sorted(every_run, key=lambda r: r.cell.name):
         for split in ("test", "train"):
             chosen = res.selected(split, select)
             if chosen is None:
