@@ -197,3 +197,27 @@ def test_end_to_end_generate_convert_load_train(generated, tmp_path):
     result = subprocess.run(train, capture_output=True, text=True, env=subprocess_env(), timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     assert (output / "checkpoints" / "000002" / "pretrained_model" / "model.safetensors").is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", ["pusht", "lift"])
+def test_converted_demos_replay_in_the_eval_env(generated, task, tmp_path, capsys):
+    """`lerobot-dinov3 replay`: the converted dataset's actions, from its stored initial states, reach success in
+    the eval env, whose observations match the decoded frames; episodes given each other's initial states do not
+    (what a data/env mismatch looks like)."""
+    from lerobot_dinov3.cli import main
+    from lerobot_dinov3.envs.init_states import load_init_states, save_init_states
+
+    root = tmp_path / task
+    kind = ["pusht"] if task == "pusht" else ["robomimic", "--action-space", "abs"]
+    assert main(["convert", kind[0], str(generated[task]), *kind[1:], "--root", str(root), "--repo-id",
+                 f"local/{task}", "--no-progress"]) == 0  # fmt: skip
+    capsys.readouterr()
+    assert main(["replay", str(root), "--episodes", "2", "--image-every", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "replay: 2/2 episodes reach success" in out, out
+    indices, states = load_init_states(root)
+    save_init_states(root, dict(zip(indices, states[::-1], strict=True)))  # swapped
+    assert main(["replay", str(root), "--episodes", "2"]) == 1
+    out = capsys.readouterr().out
+    assert "the env does not match the data" in out and "replay: 0/2" in out, out

@@ -1,4 +1,4 @@
-"""`lerobot-dinov3`: the commands LeRobot lacks (generate, convert, grid, report, push).
+"""`lerobot-dinov3`: the commands LeRobot lacks (generate, convert, replay, grid, report, push).
 
 Each subcommand lives next to the code it drives and is imported only when it is run, so
 `lerobot-dinov3 --help` stays fast and one broken optional dependency cannot break the others.
@@ -22,6 +22,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "generate": (
         "lerobot_dinov3.experts.generate_cli",
         "generate scripted-expert demos as robomimic hdf5 / Push-T zarr",
+    ),
+    "replay": (
+        "lerobot_dinov3.datasets.replay_check",
+        "replay a converted dataset's episodes in its simulator and compare (a data/env mismatch check)",
     ),
     "grid": (
         "lerobot_dinov3.experiments.grid_cli",
