@@ -45,17 +45,10 @@ def features():
 
 
 def batch(seed: int = 0, size: int = BATCH) -> dict[str, torch.Tensor]:
-    g = torch.Generator().manual_seed(seed)
-    data = {key: torch.randn(size, 2, 3, 84, 84, generator=g) for key in CAMERAS}
-    data["observation.state"] = torch.randn(size, 2, 9, generator=g)
-    data["action"] = torch.randn(size, 16, 10, generator=g).clamp(-1, 1)
-    data["action_is_pad"] = torch.zeros(size, 16, dtype=torch.bool)
-    # What LeRobot's dataloader adds: frame indices (distinct frames) and observation padding flags; the
-    # frozen regime's feature cache keys on them (after the warm-up step every frame is cached: the steady
-    # state after one epoch).
-    data["index"] = torch.arange(size) * 10 + 1
-    data["observation.state_is_pad"] = torch.zeros(size, 2, dtype=torch.bool)
-    return data
+    """The benchmarks' shared batch (_common.batch) at this script's default size."""
+    import _common
+
+    return _common.batch(size, seed)
 
 
 SHARED = {"horizon": 16, "n_action_steps": 8, "crop_shape": (76, 76), "down_dims": (128, 256, 512),
