@@ -28,7 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from lerobot_dinov3.experiments.write_configs import config_path
+from lerobot_dinov3.study.write_configs import config_path
 from precision_auto import matmul_gflops
 from train_loop import STEP_LOG
 from train_step import machine

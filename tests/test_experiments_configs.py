@@ -7,27 +7,27 @@ from pathlib import Path
 
 import pytest
 
-from lerobot_dinov3.experiments import study, write_configs
+from lerobot_dinov3.study import settings, write_configs
 
-ALL_CELLS = [(t, e, r) for t in study.TASKS for e in study.ENCODERS for r in study.REGIMES]
+ALL_CELLS = [(t, e, r) for t in settings.TASKS for e in settings.ENCODERS for r in settings.REGIMES]
 
 
 def test_committed_configs_equal_the_generated_ones(tmp_path):
     assert len(ALL_CELLS) == 24
     assert len(write_configs.expected_files()) == 24 + 8  # and the CPU recipe's, one per task and encoder
-    assert write_configs.main(["--check"]) == 0, "run: python -m lerobot_dinov3.experiments.write_configs"
+    assert write_configs.main(["--check"]) == 0, "run: python -m lerobot_dinov3.study.write_configs"
     # --check notices a hand edit and a stray file
-    (tmp_path / study.CPU_RECIPE_DIR).mkdir()
+    (tmp_path / settings.CPU_RECIPE_DIR).mkdir()
     for name, text in write_configs.expected_files().items():
         (tmp_path / name).write_text(text)
     assert write_configs.main(["--check", "--out", str(tmp_path)]) == 0
-    first = tmp_path / study.config_name(*ALL_CELLS[0])
+    first = tmp_path / settings.config_name(*ALL_CELLS[0])
     first.write_text(first.read_text().replace('"batch_size": 32', '"batch_size": 64'))
     (tmp_path / "extra.json").write_text("{}")
     assert write_configs.main(["--check", "--out", str(tmp_path)]) == 1
     first.write_text(write_configs.expected_files()[first.name])
     (tmp_path / "extra.json").unlink()
-    cpu = tmp_path / study.CPU_RECIPE_DIR / study.cpu_config_name("can", "resnet18")
+    cpu = tmp_path / settings.CPU_RECIPE_DIR / settings.cpu_config_name("can", "resnet18")
     cpu.write_text(cpu.read_text().replace('"steps": ', '"steps": 1'))
     assert write_configs.main(["--check", "--out", str(tmp_path)]) == 1
 
@@ -41,10 +41,10 @@ def test_config_loads_through_lerobot_train_parser(task, encoder, regime, tmp_pa
 
     path = write_configs.config_path(task, encoder, regime)
     overrides = [f"--dataset.root={tmp_path}", f"--output_dir={tmp_path / 'out'}", "--steps=10"]
-    if study.TASKS[task].env_type == "robomimic":
+    if settings.TASKS[task].env_type == "robomimic":
         overrides.append("--env.action_space=delta")
     cfg = TrainPipelineConfig.from_pretrained(path, cli_args=overrides)
-    spec = study.TASKS[task]
+    spec = settings.TASKS[task]
     policy = cfg.policy
     assert policy.type == "diffusion_dinov3"
     assert (policy.vision_encoder, policy.encoder_regime) == (encoder, regime)
@@ -65,7 +65,7 @@ def test_config_loads_through_lerobot_train_parser(task, encoder, regime, tmp_pa
     assert policy.optimizer_lr == 1e-4 and tuple(policy.optimizer_betas) == (0.95, 0.999)
     assert policy.optimizer_weight_decay == 1e-6 and policy.scheduler_warmup_steps == 500
     if regime != "scratch":
-        assert policy.pretrained_encoder == study.PRETRAINED_SOURCES[encoder]
+        assert policy.pretrained_encoder == settings.PRETRAINED_SOURCES[encoder]
     assert cfg.batch_size == 32 and cfg.seed == 42 and cfg.env_eval_freq == 0
     assert cfg.steps == 10 and Path(cfg.dataset.root) == tmp_path  # CLI flags override the file
     assert cfg.env.type == spec.env_type
@@ -73,14 +73,14 @@ def test_config_loads_through_lerobot_train_parser(task, encoder, regime, tmp_pa
         assert cfg.env.task == task and cfg.env.action_space == "delta"
     # without overrides: 100 epochs of the study's dataset, a checkpoint every 20 epochs
     raw = json.loads(path.read_text())
-    assert raw["steps"] == study.reference_steps(task) and raw["save_freq"] == raw["steps"] // 5
+    assert raw["steps"] == settings.reference_steps(task) and raw["save_freq"] == raw["steps"] // 5
     assert raw["dataset"]["root"] is None
 
 
 def test_steps_for_epochs_counts_diffusion_policy_windows():
     # Square ph: 200 demos, 30,154 frames -> 30,154 - 7 * 200 windows; 100 epochs at batch 32
-    assert study.steps_for_epochs(100, 200, 30_154) == -(-100 * (30_154 - 1_400) // 32)
-    assert study.steps_for_epochs(1, 2, 10) == 1  # never zero
+    assert settings.steps_for_epochs(100, 200, 30_154) == -(-100 * (30_154 - 1_400) // 32)
+    assert settings.steps_for_epochs(1, 2, 10) == 1  # never zero
 
 
 def test_the_study_policy_settings_are_the_appendix():
@@ -98,12 +98,12 @@ def test_the_study_policy_settings_are_the_appendix():
         "scheduler_name": "cosine", "scheduler_warmup_steps": 500, "encoder_lr_scale": 1.0, "push_to_hub": False,
         "pipeline": "paper",
     }  # fmt: skip
-    assert study.policy_settings() == appendix
+    assert settings.policy_settings() == appendix
 
 
 # ---- the CPU recipe (configs/cpu/<task>_<encoder>.json) --------------------------------------------------
 
-CPU_CELLS = [(t, e) for t in study.TASKS for e in study.ENCODERS]
+CPU_CELLS = [(t, e) for t in settings.TASKS for e in settings.ENCODERS]
 
 # The flags examples/reproduce.sh put on the study's scratch config to train (and evaluate) the Lift recipe
 # whose results the README reports, before the recipe became a config of its own; with the one that selects the
@@ -137,7 +137,7 @@ def test_cpu_recipe_is_the_study_scratch_config_with_the_reproduce_flags(task, e
     recipe = _resolved(write_configs.cpu_config_path(task, encoder), paths + ["--save_freq=300"])
     assert recipe == study_run
     raw = json.loads(write_configs.cpu_config_path(task, encoder).read_text())
-    assert raw["steps"] == study.CPU_STEPS[(task, encoder)] and raw["dataset"]["root"] is None
+    assert raw["steps"] == settings.CPU_STEPS[(task, encoder)] and raw["dataset"]["root"] is None
 
 
 @pytest.mark.parametrize("task, encoder", CPU_CELLS, ids=["_".join(c) for c in CPU_CELLS])
@@ -161,7 +161,8 @@ def test_lerobot_train_on_the_cpu_config_trains_what_the_grid_trains(tmp_path):
     """The README's `lerobot-train --config_path=configs/cpu/lift_resnet18.json` with the dataset's paths
     resolves to the same train config as the command `lerobot-dinov3 grid --recipe cpu` runs for that cell."""
     from conftest import make_robomimic_like_dataset
-    from lerobot_dinov3.experiments import grid_cli, grid_plan
+    from lerobot_dinov3.grid import cli as grid_cli
+    from lerobot_dinov3.grid import plan as grid_plan
 
     dataset = make_robomimic_like_dataset(tmp_path / "lift", episodes=2, frames=24)
     parser = __import__("argparse").ArgumentParser()
@@ -206,7 +207,8 @@ def test_cpu_recipe_trains_with_ddpm_forward_noising():
 def test_grid_cpu_recipe_refuses_other_regimes(tmp_path):
     from conftest import make_robomimic_like_dataset
     from lerobot_dinov3.errors import UserError
-    from lerobot_dinov3.experiments import grid_cli, grid_plan
+    from lerobot_dinov3.grid import cli as grid_cli
+    from lerobot_dinov3.grid import plan as grid_plan
 
     dataset = make_robomimic_like_dataset(tmp_path / "lift", episodes=2, frames=24)
     parser = __import__("argparse").ArgumentParser()

@@ -27,8 +27,11 @@ from conftest import make_robomimic_like_dataset, subprocess_env, train_hooks_en
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.envs.init_states import save_init_states
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import grid_budget, grid_cli, grid_plan, grid_runner
-from lerobot_dinov3.experiments.cells import DONE, FAILED, PENDING, WEIGHTS_UNAVAILABLE, Cell
+from lerobot_dinov3.grid import budget as grid_budget
+from lerobot_dinov3.grid import cli as grid_cli
+from lerobot_dinov3.grid import plan as grid_plan
+from lerobot_dinov3.grid import runner as grid_runner
+from lerobot_dinov3.grid.cells import DONE, FAILED, PENDING, WEIGHTS_UNAVAILABLE, Cell
 
 TOKEN = "hf_gridsecret_0123456789abcdef"
 
@@ -243,7 +246,7 @@ def test_dry_run_prints_the_plan_and_runs_nothing(tmp_path, lift_dataset, capsys
 
 
 def test_logs_never_contain_the_token(tmp_path):
-    from lerobot_dinov3.experiments.logged_run import run_logged
+    from lerobot_dinov3.grid.logged_run import run_logged
 
     env = {**os.environ, "HF_TOKEN": TOKEN}
     code = run_logged([sys.executable, "-c", f"print('token is {TOKEN}'); import sys; sys.exit(3)"],
@@ -257,7 +260,7 @@ def test_a_command_is_not_waited_for_past_its_exit_or_its_work(tmp_path, monkeyp
     command that has done its work but does not exit is ended, with what it started, after the grace."""
     import psutil
 
-    from lerobot_dinov3.experiments import logged_run
+    from lerobot_dinov3.grid import logged_run
 
     monkeypatch.setattr(logged_run, "DRAIN_S", 0.5)
     keeps_pipe = (
@@ -746,7 +749,7 @@ def test_prune_training_state_keeps_policies_and_the_last_resume_point(tmp_path)
 def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
     """A checkpoint whose files do not all load (a kill mid-save, a damaged copy) is moved aside, never
     deleted, and the run resumes from the one before; with none left the cell fails instead of starting over."""
-    from lerobot_dinov3.experiments.grid_runner import resume_point, train_cell
+    from lerobot_dinov3.grid.runner import resume_point, train_cell
 
     _, finished, _ = grid_runs
     cell = Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
@@ -780,7 +783,7 @@ def test_a_torn_checkpoint_is_not_resumed_from(grid_runs, tmp_path, damaged):
 def test_a_training_run_is_ended_only_once_nothing_is_left_but_exiting(grid_runs, tmp_path):
     """What `--train-exit-grace` waits for: the final checkpoint published and whole, and no push to the Hub or
     Weights & Biases upload still to come after the end-of-training line."""
-    from lerobot_dinov3.experiments.grid_runner import _nothing_left_but_exit
+    from lerobot_dinov3.grid.runner import _nothing_left_but_exit
 
     _, finished, _ = grid_runs
     cell = Cell(tmp_path / "runs", "lift", "resnet18", "scratch")

@@ -24,8 +24,8 @@ import pytest
 import torch
 
 from conftest import subprocess_env, train_hooks_env
-from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock, holder
-from lerobot_dinov3.experiments.cells import FAILED, GRID_MANIFEST, PENDING, RUNNING, Cell, write_json_atomic
+from lerobot_dinov3.grid.cell_lock import CellBusy, CellLock, holder
+from lerobot_dinov3.grid.cells import FAILED, GRID_MANIFEST, PENDING, RUNNING, Cell, write_json_atomic
 from test_experiments_grid import SAVE_EVERY, STEPS, grid_argv, main_captured
 
 
@@ -40,7 +40,7 @@ def test_a_cell_has_one_runner_and_a_dead_runner_leaves_no_lock(tmp_path):
     assert holder(cell_dir) is None
 
     # A runner that dies without cleaning up (SIGKILL, OOM, lost node): the kernel drops its lock.
-    code = ("import sys, time; from lerobot_dinov3.experiments.cell_lock import CellLock; "
+    code = ("import sys, time; from lerobot_dinov3.grid.cell_lock import CellLock; "
             "CellLock(sys.argv[1], launcher='slurm', job_id='9').__enter__(); print('held', flush=True); time.sleep(120)")  # fmt: skip
     proc = subprocess.Popen([sys.executable, "-c", code, str(cell_dir)], stdout=subprocess.PIPE, text=True)
     try:
@@ -273,7 +273,7 @@ def test_the_jobs_report_is_the_grid_report(cluster_runs):
     """Jobs leave what a local grid leaves (test_experiments_grid.py checks that report in detail): per cell,
     a test row for its final checkpoint, selected, beside the paper's figure, and the train row this test-only
     grid did not evaluate. 8 steps are far too few for any success to mean anything."""
-    from lerobot_dinov3.experiments.report_tables import paper_text
+    from lerobot_dinov3.report.tables import paper_text
 
     runs, _ = cluster_runs
     key = ["task", "encoder", "regime", "split", "status", "step", "selected", "n_episodes", "paper"]

@@ -12,7 +12,7 @@ import pytest
 
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments.cells import (
+from lerobot_dinov3.grid.cells import (
     FAILED,
     GRID_MANIFEST,
     RUNNING,
@@ -20,7 +20,7 @@ from lerobot_dinov3.experiments.cells import (
     Cell,
     write_json_atomic,
 )
-from lerobot_dinov3.experiments.paper_table import PAPER_TABLE_I
+from lerobot_dinov3.report.paper_table import PAPER_TABLE_I
 from lerobot_dinov3.stats import wilson_interval
 
 PAPER_TEX = Path(__file__).resolve().parents[2] / "shared" / "seed" / "dinov3-diffusion-policy-paper.tex"
@@ -170,7 +170,7 @@ def test_partial_cell_is_labelled(tmp_path):
 
 
 def test_report_errors(tmp_path):
-    from lerobot_dinov3.experiments.report_cli import write_report
+    from lerobot_dinov3.report.cli import write_report
 
     with pytest.raises(UserError, match="not a directory"):
         write_report(tmp_path / "missing")

@@ -12,10 +12,11 @@ from pathlib import Path
 import pytest
 
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import grid_budget, time_budget
-from lerobot_dinov3.experiments.cells import Cell
-from lerobot_dinov3.experiments.grid_plan import Plan
-from lerobot_dinov3.experiments.time_budget import steps_within_budget
+from lerobot_dinov3.grid import budget as grid_budget
+from lerobot_dinov3.grid import time_budget
+from lerobot_dinov3.grid.cells import Cell
+from lerobot_dinov3.grid.plan import Plan
+from lerobot_dinov3.grid.time_budget import steps_within_budget
 
 
 def test_the_budget_cuts_the_steps_and_keeps_room_to_evaluate():

@@ -18,8 +18,11 @@ LAYERS = [
     {"policy"},
     {"datasets"},
     {"experts"},
-    {"experiments"},
     {"hub"},
+    {"study"},
+    {"grid"},
+    {"report"},
+    {"experiments"},
     {"cli"},
 ]
 LAYER = {name: index for index, names in enumerate(LAYERS) for name in names}
@@ -64,5 +67,5 @@ def test_no_module_imports_a_higher_layer(path):
 
 def test_the_checker_sees_an_upward_import(tmp_path):
     module = tmp_path / "m.py"
-    module.write_text("def f():\n    from lerobot_dinov3.experiments.cells import Cell\n")
-    assert (2, "lerobot_dinov3.experiments.cells") in imports(module)
+    module.write_text("def f():\n    from lerobot_dinov3.grid.cells import Cell\n")
+    assert (2, "lerobot_dinov3.grid.cells") in imports(module)

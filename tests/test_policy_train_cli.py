@@ -119,7 +119,7 @@ def test_lerobot_train_gated_weights_offline_is_one_clear_message(tmp_path, tiny
     assert "PretrainedEncoderError: Could not load the pretrained DINOv3 encoder" in result.stderr
     assert "--policy.pretrained_encoder=/path/to/dir" in result.stderr
     # The grid tells this failure (a weights problem, not a bug) from the traceback's exception type.
-    from lerobot_dinov3.experiments.weights import weights_failure
+    from lerobot_dinov3.grid.weights import weights_failure
 
     assert weights_failure(result.stderr.splitlines()).startswith("Could not load the pretrained DINOv3 encoder")
     assert weights_failure(["RuntimeError: Could not load the pretrained DINOv3 encoder"]) is None

@@ -172,7 +172,7 @@ def test_a_dinov3_policy_passes_the_checkpoint_check(tiny_dinov3_dir, tmp_path, 
     """Frozen parameters are one tensor shared by the model and its EMA copy and saved once; the check
     counts them once, so push (and the grid's resume) accept every DINOv3 policy."""
     from lerobot_dinov3.envs.configs import RobomimicEnvConfig
-    from lerobot_dinov3.experiments.checkpoint_check import verify_pretrained_model
+    from lerobot_dinov3.hub.checkpoint_check import verify_pretrained_model
     from tiny_policy import save_tiny_policy
 
     path = save_tiny_policy(tmp_path / regime, RobomimicEnvConfig(action_space="abs"), vision_encoder="dinov3_vits16",

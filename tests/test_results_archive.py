@@ -11,7 +11,7 @@ import pytest
 
 from lerobot_dinov3.cli import main
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import results_archive
+from lerobot_dinov3.report import results_archive
 
 REPO = Path(__file__).resolve().parents[1]
 

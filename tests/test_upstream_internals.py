@@ -26,7 +26,7 @@ first; a failure names the internal and the module of ours that relies on it.
 | gym-pusht `PushTEnv._setup()`, `_get_coverage()`, `_get_info()["n_contacts"]`, `_block_shapes`, `get_keypoints`, `dt`, `control_hz`, `k_p`, `k_v` | envs/pusht_env.py, experts/pusht_expert.py, experts/pusht_rollout.py | coverage, the zarr's keypoints and contacts, a private pymunk world with the env's own physics |
 | stdlib `multiprocessing.spawn` prepares a child from `sys.modules["__main__"]` | experts/parallel.py | workers start without re-importing the parent's main script |
 | LeRobot's video encoding (`encode_video_frames`, SVT-AV1 by default) leaves the thread that encoded at SCHED_FIFO when run as root | datasets/writer.py (`scheduling_policy_kept`) | the converter gives its thread back its policy, or every process it starts afterwards inherits real-time priority |
-| submitit `SlurmExecutor._convert_parameters` / `_internal_update_parameters` / `_make_submission_file_text` / `_submitit_command_str` / `affinity` | experiments/grid_jobs.py | print the sbatch script without a cluster (`grid --dry-run`) |
+| submitit `SlurmExecutor._convert_parameters` / `_internal_update_parameters` / `_make_submission_file_text` / `_submitit_command_str` / `affinity` | grid/jobs.py | print the sbatch script without a cluster (`grid --dry-run`) |
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ def test_the_dataset_loads_and_plans():
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from lerobot_dinov3.envs.init_states import load_init_states
-    from lerobot_dinov3.experiments.grid_plan import inspect_dataset
+    from lerobot_dinov3.grid.plan import inspect_dataset
 
     info = inspect_dataset("lift", DATASET, need_init_states=True)
     assert (info.action_mode, info.episodes, info.init_states) == ("abs", 1, 1)
@@ -57,6 +57,6 @@ def test_the_policy_passes_the_checkpoint_check():
     """Its EMA copy shares the frozen mask tokens with the model, so the file holds them once: the check that
     guards pushes and resumes must count a shared tensor once (it once called every DINOv3 checkpoint
     damaged, and the grid deleted them)."""
-    from lerobot_dinov3.experiments.checkpoint_check import verify_pretrained_model
+    from lerobot_dinov3.hub.checkpoint_check import verify_pretrained_model
 
     verify_pretrained_model(POLICY)

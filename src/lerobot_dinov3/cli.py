@@ -28,11 +28,11 @@ COMMANDS: dict[str, tuple[str, str]] = {
         "replay a converted dataset's episodes in its simulator and compare (a data/env mismatch check)",
     ),
     "grid": (
-        "lerobot_dinov3.experiments.grid_cli",
+        "lerobot_dinov3.grid.cli",
         "train and evaluate the study's task x encoder x regime grid (resumable)",
     ),
     "report": (
-        "lerobot_dinov3.experiments.report_cli",
+        "lerobot_dinov3.report.cli",
         "Table I-style Markdown/CSV report and plots of a grid's results",
     ),
     "push": (

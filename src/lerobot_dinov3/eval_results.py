@@ -1,6 +1,6 @@
 """Reading the `eval_info.json` files that `lerobot-eval` writes, wherever they sit under a run directory, with
 the `provenance.json` the grid writes beside each (its seeds, episodes, sampler, checkpoint step, code and
-machine; experiments/provenance.py), where there is one."""
+machine; grid/provenance.py), where there is one."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-PROVENANCE = "provenance.json"  # written by the grid (experiments/provenance.py) beside eval_info.json
+PROVENANCE = "provenance.json"  # written by the grid (grid/provenance.py) beside eval_info.json
 
 
 @dataclass(frozen=True)

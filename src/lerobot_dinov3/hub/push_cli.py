@@ -2,7 +2,7 @@
 
 Works against the Hub or any Hub-compatible endpoint (`HF_ENDPOINT`, e.g. our local registry). The token
 comes from HF_TOKEN or `hf auth login` as usual and is never printed. The checkpoint is verified first
-(experiments/checkpoint_check.py): a torn or corrupt one is refused before anything is uploaded.
+(hub/checkpoint_check.py): a torn or corrupt one is refused before anything is uploaded.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ def push(run_dir: Path, repo_id: str, checkpoint: str = "last", private: bool = 
 
     import lerobot_policy_dinov3  # noqa: F401  (registers the config type)
     from lerobot_dinov3.eval_results import find_eval_results
-    from lerobot_dinov3.experiments.checkpoint_check import verify_pretrained_model
+    from lerobot_dinov3.hub.checkpoint_check import verify_pretrained_model
     from lerobot_dinov3.policy.model_card import build_model_card
 
     verify_pretrained_model(model_dir)  # before anything is uploaded

@@ -20,9 +20,9 @@ import os
 from pathlib import Path
 
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import study
-from lerobot_dinov3.experiments.report_render import csv_text, markdown_report
-from lerobot_dinov3.experiments.report_tables import (
+from lerobot_dinov3.report.render import csv_text, markdown_report
+from lerobot_dinov3.report.results import LAST_K, SELECTIONS, collect
+from lerobot_dinov3.report.tables import (
     CELL_COLUMNS,
     PAPER_COLUMNS,
     SEED_COLUMNS,
@@ -32,7 +32,7 @@ from lerobot_dinov3.experiments.report_tables import (
     table_i,
     table_rows,
 )
-from lerobot_dinov3.experiments.results import LAST_K, SELECTIONS, collect
+from lerobot_dinov3.study import settings
 
 
 def add_arguments(parser) -> None:
@@ -80,14 +80,14 @@ def write_report(
     out.mkdir(parents=True, exist_ok=True)
     plot_paths: dict = {}
     if plots:
-        from lerobot_dinov3.experiments.plots import plot_cell, plot_overview
+        from lerobot_dinov3.report.plots import plot_cell, plot_overview
 
         for key, runs in sorted(results.items()):
             for res in runs:
                 if res.evals:  # a cell without results is shown by its state in the table and the overview
                     name = key if res.cell.seed is None else (*key, f"seed{res.cell.seed}")
                     plot_paths[name] = plot_cell(res, out / "plots" / f"{'_'.join(name)}.png")
-        regimes = [r for r in study.REGIMES if any(k[2] == r for k in results)]
+        regimes = [r for r in settings.REGIMES if any(k[2] == r for k in results)]
         plot_paths["overview"] = plot_overview(table_rows(results), regimes, results, out / "plots" / "overview.png")
     rows = table_i(results, select)
     (out / "table_i.csv").write_text(csv_text(rows, TABLE_COLUMNS + PAPER_COLUMNS))
@@ -101,7 +101,7 @@ def write_report(
 
 def run(args) -> int:
     if args.readme is not None:
-        from lerobot_dinov3.experiments.results_archive import results_table, update_readme
+        from lerobot_dinov3.report.results_archive import results_table, update_readme
 
         prefix = Path(os.path.relpath(args.runs_dir.resolve(), args.readme.resolve().parent)).as_posix() + "/"
         fresh = update_readme(args.readme, results_table(args.runs_dir, prefix), check=args.check)
@@ -110,7 +110,7 @@ def run(args) -> int:
             return 1
         print(f"{args.readme}: results table {'matches' if args.check else 'written from'} {args.runs_dir}")
         if not args.check and not args.no_plots:
-            from lerobot_dinov3.experiments.results_archive import plot_curves
+            from lerobot_dinov3.report.results_archive import plot_curves
 
             for path in plot_curves(args.runs_dir):
                 print(f"curve: {path}")

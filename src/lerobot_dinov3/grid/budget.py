@@ -12,7 +12,7 @@ the same config, so the policy is the one an unbudgeted run of the chosen steps 
 (`--train-arg=--policy.scheduler_decay_steps=N`) is left whole to the last run.
 
 The choice is recorded in the cell's `budget.json`, and a later call trains to the recorded steps without
-planning again (the clock restarts with each call). Every launcher runs cells through `grid_runner.run_cell`,
+planning again (the clock restarts with each call). Every launcher runs cells through `runner.run_cell`,
 so the budget holds the same way locally, in submitit jobs and on SLURM.
 """
 
@@ -28,9 +28,9 @@ from dataclasses import asdict
 from pathlib import Path
 
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments.cells import Cell, write_json_atomic
-from lerobot_dinov3.experiments.grid_plan import Plan
-from lerobot_dinov3.experiments.time_budget import evaluated_steps, steps_within_budget
+from lerobot_dinov3.grid.cells import Cell, write_json_atomic
+from lerobot_dinov3.grid.plan import Plan
+from lerobot_dinov3.grid.time_budget import evaluated_steps, steps_within_budget
 
 TIMED_FROM, TIMED_TO = 20, 40  # the first run's checkpoints, timed against each other
 MIN_SEGMENT = 200
@@ -92,8 +92,8 @@ def _without_decay_tail(plan: Plan) -> Plan:
 def budgeted_plan(plan: Plan, cell: Cell, train, say) -> tuple[Plan, str, str]:
     """Train the cell's timed segments and return the plan for its last run, with the steps that fit the
     budget, and (status, message) of the segments ('' when they trained). `train(plan)` trains the cell to
-    that plan's steps (grid_runner.train_cell)."""
-    from lerobot_dinov3.experiments.grid_plan import asked_decay_steps
+    that plan's steps (runner.train_cell)."""
+    from lerobot_dinov3.grid.plan import asked_decay_steps
 
     started = time.time()
     args, task = plan.args, cell.task

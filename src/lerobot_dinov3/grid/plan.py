@@ -1,6 +1,6 @@
 """The grid as a plan: which cells, how many steps, which checkpoints are evaluated, and the exact
 lerobot-train / lerobot-eval command lines. Nothing here starts a process or writes a file; the runner
-(grid_runner.py) executes a plan, on this machine or as cluster jobs (grid_jobs.py).
+(runner.py) executes a plan, on this machine or as cluster jobs (jobs.py).
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments import study
-from lerobot_dinov3.experiments.cells import Cell
+from lerobot_dinov3.grid.cells import Cell
+from lerobot_dinov3.study import settings
 
 
 def _comma_list(value: str, valid, what: str) -> list[str]:
@@ -72,7 +72,7 @@ def inspect_dataset(task: str, root: Path, need_init_states: bool) -> DatasetInf
         )
     info = json.loads(info_path.read_text())
     features = info.get("features", {})
-    spec = study.TASKS[task]
+    spec = settings.TASKS[task]
     images = [layout.PUSHT_IMAGE_KEY] if spec.env_type == "pusht_dp" else list(layout.ROBOMIMIC_CAMERAS.values())
     missing = [k for k in images if k not in features]
     if missing:
@@ -134,7 +134,7 @@ class Plan:
 
 
 def recipe_config_name(recipe: str, task: str, encoder: str, regime: str) -> str:
-    return study.cpu_config_name(task, encoder) if recipe == "cpu" else study.config_name(task, encoder, regime)
+    return settings.cpu_config_name(task, encoder) if recipe == "cpu" else settings.config_name(task, encoder, regime)
 
 
 def _recipe_defaults(path: Path) -> tuple[int, int]:
@@ -162,7 +162,7 @@ def find_scripts(args) -> dict[str, str]:
 
 
 def make_plan(args) -> Plan:
-    from lerobot_dinov3.experiments.write_configs import CONFIG_DIR
+    from lerobot_dinov3.study.write_configs import CONFIG_DIR
 
     if args.out is None:
         raise UserError("--out RUNS_DIR is required (or --status RUNS_DIR to see where a grid stands)")
@@ -178,15 +178,15 @@ def make_plan(args) -> Plan:
     if not args.train_exit_grace >= 0:
         raise UserError(f"--train-exit-grace must be 0 or more seconds, got {args.train_exit_grace}")
 
-    tasks = _comma_list(args.tasks, list(study.TASKS), "task")
-    encoders = _comma_list(args.encoders, study.ENCODERS, "encoder")
+    tasks = _comma_list(args.tasks, list(settings.TASKS), "task")
+    encoders = _comma_list(args.encoders, settings.ENCODERS, "encoder")
     regimes = _comma_list(
-        args.regimes or ("scratch" if args.recipe == "cpu" else ",".join(study.REGIMES)), study.REGIMES, "regime"
+        args.regimes or ("scratch" if args.recipe == "cpu" else ",".join(settings.REGIMES)), settings.REGIMES, "regime"
     )
     if args.recipe == "cpu" and regimes != ["scratch"]:
         raise UserError(f"--recipe cpu trains from scratch only; got --regimes {args.regimes}")
-    splits = _comma_list(args.splits, study.SPLITS, "split")
-    pretrained = {**study.PRETRAINED_SOURCES, **_pairs(args.pretrained, study.ENCODERS, "pretrained")}
+    splits = _comma_list(args.splits, settings.SPLITS, "split")
+    pretrained = {**settings.PRETRAINED_SOURCES, **_pairs(args.pretrained, settings.ENCODERS, "pretrained")}
     for name, value in (
         ("steps", args.steps),
         ("epochs", args.epochs),
@@ -201,7 +201,7 @@ def make_plan(args) -> Plan:
     if args.eval_batch_size < 0:
         raise UserError(f"--eval-batch-size must be >= 0, got {args.eval_batch_size}")
 
-    given = _pairs(args.dataset, list(study.TASKS), "dataset")
+    given = _pairs(args.dataset, list(settings.TASKS), "dataset")
     roots: dict[str, Path] = {t: Path(r).expanduser() for t, r in given.items() if t in tasks}
     for task in tasks:
         if task not in roots and args.datasets_dir is not None and (args.datasets_dir / task).is_dir():
@@ -212,7 +212,7 @@ def make_plan(args) -> Plan:
         raise UserError(f"no dataset for {', '.join(missing)}{where}; pass --dataset TASK=ROOT or --datasets-dir DIR")
     datasets = {t: inspect_dataset(t, roots[t].resolve(), "train" in splits) for t in tasks}
 
-    config_dir = (args.config_dir or CONFIG_DIR / (study.CPU_RECIPE_DIR if args.recipe == "cpu" else "")).resolve()
+    config_dir = (args.config_dir or CONFIG_DIR / (settings.CPU_RECIPE_DIR if args.recipe == "cpu" else "")).resolve()
     for task in tasks:
         for encoder in encoders:
             for regime in regimes:
@@ -222,7 +222,7 @@ def make_plan(args) -> Plan:
     recipe = {}  # the cpu recipe's steps and checkpoint interval per task, from its files
     if args.recipe == "cpu" and not args.epochs:
         for task in tasks:
-            found = {_recipe_defaults(config_dir / study.cpu_config_name(task, e)) for e in encoders}
+            found = {_recipe_defaults(config_dir / settings.cpu_config_name(task, e)) for e in encoders}
             if len(found) > 1 and not (args.steps and args.save_every):
                 raise UserError(
                     f"{task}: the cpu recipe trains {', '.join(encoders)} for different steps "
@@ -236,12 +236,12 @@ def make_plan(args) -> Plan:
         n = args.steps or (
             recipe[task][0]
             if task in recipe
-            else study.steps_for_epochs(args.epochs or study.EPOCHS, ds.episodes, ds.frames, args.batch_size)
+            else settings.steps_for_epochs(args.epochs or settings.EPOCHS, ds.episodes, ds.frames, args.batch_size)
         )
         save = args.save_every or (
             min(recipe[task][1], n)
             if task in recipe and not args.steps
-            else max(1, math.ceil(n * study.CHECKPOINT_EVERY_EPOCHS / study.EPOCHS))
+            else max(1, math.ceil(n * settings.CHECKPOINT_EVERY_EPOCHS / settings.EPOCHS))
         )
         every = args.eval_every or save
         if every % save:
@@ -252,9 +252,9 @@ def make_plan(args) -> Plan:
         steps[task], save_every[task] = n, save
         eval_steps[task] = sorted({s for s in range(every, n + 1, every)} | {n})
         episodes[(task, "test")] = args.eval_episodes
-        if study.TASKS[task].env_type == "pusht_dp":
+        if settings.TASKS[task].env_type == "pusht_dp":
             # Diffusion Policy's Push-T train rows: seeds 0.. (n_train 6), never a repeated start.
-            episodes[(task, "train")] = args.train_episodes or study.PUSHT_TRAIN_EPISODES
+            episodes[(task, "train")] = args.train_episodes or settings.PUSHT_TRAIN_EPISODES
         else:
             # One rollout per stored initial state at most: more would repeat the same starts.
             wanted = args.train_episodes or args.eval_episodes
@@ -374,7 +374,7 @@ def decay_tail_on_resume(train_args: list[str]) -> list[str]:
 
 def eval_command(plan: Plan, cell: Cell, checkpoint: Path, split: str, out: Path) -> list[str]:
     ds = plan.datasets[cell.task]
-    spec = study.TASKS[cell.task]
+    spec = settings.TASKS[cell.task]
     cmd = [
         plan.scripts["lerobot-eval"],
         f"--policy.path={checkpoint / 'pretrained_model'}",
@@ -385,11 +385,11 @@ def eval_command(plan: Plan, cell: Cell, checkpoint: Path, split: str, out: Path
     if ds.action_mode is not None:
         cmd.append(f"--env.action_space={ds.action_mode}")
     if split == "test":
-        cmd.append(f"--seed={study.TEST_START_SEED}")
+        cmd.append(f"--seed={settings.TEST_START_SEED}")
     elif spec.env_type == "pusht_dp":
-        cmd.append(f"--seed={study.TRAIN_START_SEED}")  # DP's Push-T train rows: env seeds 0.., no stored states
+        cmd.append(f"--seed={settings.TRAIN_START_SEED}")  # DP's Push-T train rows: env seeds 0.., no stored states
     else:
-        cmd += [f"--seed={study.TRAIN_START_SEED}", f"--env.init_states_path={ds.root}"]
+        cmd += [f"--seed={settings.TRAIN_START_SEED}", f"--env.init_states_path={ds.root}"]
     n = plan.episodes[(cell.task, split)]
     cmd += [f"--eval.n_episodes={n}", f"--output_dir={out}"]
     if plan.args.eval_batch_size:

@@ -1,4 +1,4 @@
-"""The report's renderers: Markdown and CSV from the table data of report_tables.py."""
+"""The report's renderers: Markdown and CSV from the table data of tables.py."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import io
 import os
 from pathlib import Path
 
-from lerobot_dinov3.experiments.cells import DONE
-from lerobot_dinov3.experiments.paper_table import ARCHITECTURES, PAPER_ROLLOUTS, REGIME_LABELS, TASK_LABELS
-from lerobot_dinov3.experiments.report_tables import STATE_TEXT, TABLE_COLUMNS, budget_lines, protocol_lines
+from lerobot_dinov3.grid.cells import DONE
+from lerobot_dinov3.report.paper_table import ARCHITECTURES, PAPER_ROLLOUTS, REGIME_LABELS, TASK_LABELS
+from lerobot_dinov3.report.tables import STATE_TEXT, TABLE_COLUMNS, budget_lines, protocol_lines
 
 
 def _md_escape(text: str) -> str:
@@ -65,7 +65,7 @@ SEED_TABLE = ["Task", "Architecture", "Regime", "Split", "Metric", "Seed", "Fina
 
 
 def seed_table(rows: list[dict[str, str]]) -> str:
-    """The seeds rows (report_tables.seed_rows) as Markdown: one row per seed, then their aggregate."""
+    """The seeds rows (tables.seed_rows) as Markdown: one row per seed, then their aggregate."""
     lines = ["| " + " | ".join(SEED_TABLE) + " |", "|" + "---|" * len(SEED_TABLE)]
     for row in rows:
         label = ARCHITECTURES[row["encoder"]][0]

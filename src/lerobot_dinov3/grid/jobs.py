@@ -8,7 +8,7 @@ Preemption and time limits go through submitit's checkpointing hook. SLURM (or s
 controller) sends SIGUSR2 `--signal-delay-s` before the limit, or on preemption; submitit calls
 `CellJob.checkpoint`, which records the interruption in the cell's status and hands back a fresh
 `CellJob` for the same cell; submitit requeues it and exits, which terminates the running lerobot-train.
-The requeued job resumes from the cell's last complete checkpoint (grid_runner.resume_point) and skips
+The requeued job resumes from the cell's last complete checkpoint (runner.resume_point) and skips
 finished evaluations, so nothing is lost beyond the steps since the last checkpoint.
 
 `slurm` submits and returns (`--wait` to wait); `submitit-local` runs the jobs as concurrent processes on
@@ -26,9 +26,9 @@ from pathlib import Path
 
 from lerobot_dinov3.cli_args import add_repeatable
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments.cell_lock import describe_holder, holder
-from lerobot_dinov3.experiments.cells import FAILED, PENDING, Cell, write_json_atomic
-from lerobot_dinov3.experiments.grid_runner import wants_more_steps
+from lerobot_dinov3.grid.cell_lock import describe_holder, holder
+from lerobot_dinov3.grid.cells import FAILED, PENDING, Cell, write_json_atomic
+from lerobot_dinov3.grid.runner import wants_more_steps
 
 LAUNCHERS = ("local", "slurm", "submitit-local")
 JOBS_FILE = "jobs.json"
@@ -154,8 +154,8 @@ class CellJob:
     def __call__(self) -> str:
         import submitit
 
-        from lerobot_dinov3.experiments.grid_plan import find_scripts, make_plan
-        from lerobot_dinov3.experiments.grid_runner import run_locked_cell
+        from lerobot_dinov3.grid.plan import find_scripts, make_plan
+        from lerobot_dinov3.grid.runner import run_locked_cell
 
         plan = make_plan(self.args)
         plan.scripts = find_scripts(self.args)
@@ -170,7 +170,7 @@ class CellJob:
         """Preempted or at the time limit: note it, and requeue the same cell (it resumes from disk)."""
         import submitit
 
-        from lerobot_dinov3.experiments.grid_plan import make_plan
+        from lerobot_dinov3.grid.plan import make_plan
 
         cell = next(c for c in make_plan(self.args).cells if c.name == self.cell_name)
         if not cell.is_done():

@@ -1,6 +1,6 @@
 """How many training steps fit what is left of a wall-clock budget, given the step measured on this machine.
 
-`lerobot-dinov3 grid --budget-min N` (grid_budget.py) times the cell's training as it goes and asks this module,
+`lerobot-dinov3 grid --budget-min N` (budget.py) times the cell's training as it goes and asks this module,
 after every segment, for the most steps that still leave room for what follows: the lerobot-train runs still to
 come and the evaluations.
 

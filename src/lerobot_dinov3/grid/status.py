@@ -11,8 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from lerobot_dinov3.errors import UserError
-from lerobot_dinov3.experiments.cell_lock import describe_holder, holder
-from lerobot_dinov3.experiments.cells import (
+from lerobot_dinov3.grid.cell_lock import describe_holder, holder
+from lerobot_dinov3.grid.cells import (
     DONE,
     FAILED,
     PENDING,
@@ -49,7 +49,7 @@ def cell_state(cell: Cell, jobs: dict) -> tuple[str, str]:
         job_id = status.get("job_id") or job.get("job_id")
         detail = status.get("message", "")
         if job.get("launcher", status.get("launcher")) == "slurm" and job_id:
-            from lerobot_dinov3.experiments.grid_jobs import slurm_state
+            from lerobot_dinov3.grid.jobs import slurm_state
 
             detail += f"; SLURM state: {slurm_state(cell.runs_dir, job_id)}"
         return "pending", f"{detail}; {last}"
@@ -61,7 +61,7 @@ def cell_state(cell: Cell, jobs: dict) -> tuple[str, str]:
 
 
 def print_status(runs_dir: Path) -> int:
-    from lerobot_dinov3.experiments.grid_jobs import read_jobs
+    from lerobot_dinov3.grid.jobs import read_jobs
 
     if not runs_dir.is_dir():
         raise UserError(f"{runs_dir} does not exist; pass the RUNS_DIR of a grid (its --out)")

@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_dinov3.eval_results import EvalResult, read_eval_info
-from lerobot_dinov3.experiments import study
-from lerobot_dinov3.experiments.cells import NOT_RUN, Cell, cells_under, read_manifest
+from lerobot_dinov3.grid.cells import NOT_RUN, Cell, cells_under, read_manifest
 from lerobot_dinov3.stats import mean_and_sd, t_interval, wilson_interval
+from lerobot_dinov3.study import settings
 
 SELECTIONS = ("last", "best")
 LAST_K = 10  # Diffusion Policy's "mean of the last 10 checkpoints"
@@ -66,7 +66,7 @@ def collect(runs_dir: Path) -> dict[tuple[str, str, str], list[CellResults]]:
     groups: dict[tuple[str, str, str], list[CellResults]] = {}
     for key in sorted(keys, key=lambda k: (k[:3], -1 if len(k) < 4 else k[3])):
         task, encoder, regime = key[:3]
-        if task not in study.TASKS or encoder not in study.ENCODERS or regime not in study.REGIMES:
+        if task not in settings.TASKS or encoder not in settings.ENCODERS or regime not in settings.REGIMES:
             continue  # a stray directory, not a cell of the study's grid
         cell = Cell(runs_dir, *key)
         evals = {k: read_eval_info(path / "eval_info.json", cell.dir) for k, path in cell.evals().items()}
@@ -80,7 +80,7 @@ def collect(runs_dir: Path) -> dict[tuple[str, str, str], list[CellResults]]:
 def metrics(task: str) -> tuple[str, ...]:
     """What a cell's rows are measured in: the success rate, and on Push-T also the coverage score (Diffusion
     Policy's Push-T `mean_score`, the paper's Push-T metric)."""
-    return ("success", "coverage") if study.TASKS[task].env_type == "pusht_dp" else ("success",)
+    return ("success", "coverage") if settings.TASKS[task].env_type == "pusht_dp" else ("success",)
 
 
 def value(result: EvalResult, metric: str) -> float:

@@ -15,11 +15,11 @@ exits non-zero, saying how to make the weights loadable. `--seeds 0,1,2` trains 
 CELL/seed<k>/. Each evaluation leaves a provenance.json beside its eval_info.json (provenance.py).
 
 Cells run one after another here (`--launcher local`), or each as its own submitit job on a SLURM cluster
-or as concurrent local jobs (`--launcher slurm|submitit-local`, see grid_jobs.py); each cell can train on
+or as concurrent local jobs (`--launcher slurm|submitit-local`, see jobs.py); each cell can train on
 `--processes N` (accelerate launch, DDP). Whichever runs a cell holds its lock (cell_lock.py), so a cell is
-never run twice at once. `--status RUNS_DIR` says where every cell stands (grid_status.py).
+never run twice at once. `--status RUNS_DIR` says where every cell stands (status.py).
 
-The plan (cells, steps, command lines) is grid_plan.py; running it is grid_runner.py.
+The plan (cells, steps, command lines) is plan.py; running it is runner.py.
 
 Extra lerobot-train / lerobot-eval flags go through verbatim: `--train-arg=--policy.down_dims=[64,128,256]`
 `--eval-arg=--policy.num_inference_steps=10` (write them with `=`, since they start with dashes).
@@ -32,14 +32,14 @@ from pathlib import Path
 
 from lerobot_dinov3.atomic_output import sigterm_as_interrupt
 from lerobot_dinov3.cli_args import add_repeatable
-from lerobot_dinov3.experiments import study
-from lerobot_dinov3.experiments.cells import DONE, FAILED, NOT_RUN, WEIGHTS_UNAVAILABLE
-from lerobot_dinov3.experiments.grid_plan import find_scripts, make_plan, print_plan, processes_note
-from lerobot_dinov3.experiments.grid_runner import BUSY, TRAINED, Progress, run_locked_cell, write_manifest
+from lerobot_dinov3.grid.cells import DONE, FAILED, NOT_RUN, WEIGHTS_UNAVAILABLE
+from lerobot_dinov3.grid.plan import find_scripts, make_plan, print_plan, processes_note
+from lerobot_dinov3.grid.runner import BUSY, TRAINED, Progress, run_locked_cell, write_manifest
+from lerobot_dinov3.study import settings
 
 
 def add_arguments(parser) -> None:
-    from lerobot_dinov3.experiments import grid_jobs
+    from lerobot_dinov3.grid import jobs as grid_jobs
 
     parser.add_argument(
         "--status",
@@ -48,18 +48,18 @@ def add_arguments(parser) -> None:
         help="print every cell's state under RUNS_DIR (pending, running with its job, done, "
         "failed with the reason and log) and exit",
     )
-    parser.add_argument("--tasks", default=",".join(study.TASKS), help="comma list of %(default)s")
+    parser.add_argument("--tasks", default=",".join(settings.TASKS), help="comma list of %(default)s")
     parser.add_argument("--encoders", default="dinov3_vits16,resnet18", help="comma list (default %(default)s)")
     parser.add_argument(
         "--recipe",
-        choices=study.RECIPES,
+        choices=settings.RECIPES,
         default="study",
         help="which configs the cells train with: `study` (the paper's appendix, configs/<task>_<encoder>_<regime>"
         ".json) or `cpu` (the CPU recipe from scratch, configs/cpu/<task>_<encoder>.json, its steps and "
         "checkpoint interval read from the file unless given); default %(default)s",
     )
     parser.add_argument(
-        "--regimes", help=f"comma list (default {','.join(study.REGIMES)}; with --recipe cpu only scratch)"
+        "--regimes", help=f"comma list (default {','.join(settings.REGIMES)}; with --recipe cpu only scratch)"
     )
     parser.add_argument("--out", type=Path, metavar="RUNS_DIR", help="where the cells are written (required)")
     add_repeatable(parser, "--dataset", "TASK=ROOT", "converted dataset of a task, e.g. lift=data/lift_ph_abs")
@@ -71,11 +71,13 @@ def add_arguments(parser) -> None:
     )
     budget = parser.add_mutually_exclusive_group()
     budget.add_argument("--steps", type=int, help="training steps per cell (default: --epochs 100)")
-    budget.add_argument("--epochs", type=float, help=f"train this many epochs of each dataset (default {study.EPOCHS})")
+    budget.add_argument(
+        "--epochs", type=float, help=f"train this many epochs of each dataset (default {settings.EPOCHS})"
+    )
     parser.add_argument(
         "--batch-size",
         type=int,
-        default=study.BATCH_SIZE,
+        default=settings.BATCH_SIZE,
         help="samples per optimizer step, over all --processes (default %(default)s: 16 x 2 accumulation)",
     )
     parser.add_argument(
@@ -89,7 +91,7 @@ def add_arguments(parser) -> None:
         type=float,
         metavar="N",
         help="train each cell the most steps (at most --steps or the recipe's) whose training and evaluation fit "
-        "N minutes on this machine, timed as it trains (grid_budget.py); recorded in the cell's budget.json",
+        "N minutes on this machine, timed as it trains (grid/budget.py); recorded in the cell's budget.json",
     )
     parser.add_argument("--save-every", type=int, help="checkpoint interval in steps (default: a fifth of the steps)")
     parser.add_argument(
@@ -164,10 +166,10 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from lerobot_dinov3.experiments import grid_jobs
+    from lerobot_dinov3.grid import jobs as grid_jobs
 
     if args.status is not None:
-        from lerobot_dinov3.experiments.grid_status import print_status
+        from lerobot_dinov3.grid.status import print_status
 
         return print_status(args.status.resolve())
     grid_jobs.check_arguments(args)

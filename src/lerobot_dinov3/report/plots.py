@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lerobot_dinov3.experiments.paper_table import ARCHITECTURES, REGIME_LABELS, TASK_LABELS, paper_value
-from lerobot_dinov3.experiments.results import CellResults, ci
+from lerobot_dinov3.report.paper_table import ARCHITECTURES, REGIME_LABELS, TASK_LABELS, paper_value
+from lerobot_dinov3.report.results import CellResults, ci
 
 SPLIT_COLORS = {"test": "tab:blue", "train": "tab:orange"}
 SEED_MARKERS = ("o", "^", "s", "v", "D", "P")

@@ -1,15 +1,14 @@
 """Table I and the per-checkpoint rows as plain data (lists of dicts of text), from the collected results
-(results.py); the renderers (report_render.py) only lay them out."""
+(results.py); the renderers (render.py) only lay them out."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-from lerobot_dinov3.experiments import study
-from lerobot_dinov3.experiments.cells import DONE, FAILED, NOT_RUN, PENDING, RUNNING, WEIGHTS_UNAVAILABLE, read_manifest
-from lerobot_dinov3.experiments.paper_table import ARCHITECTURES, REGIME_LABELS, SPLIT_LABELS, TASK_LABELS, paper_value
-from lerobot_dinov3.experiments.results import (
+from lerobot_dinov3.grid.cells import DONE, FAILED, NOT_RUN, PENDING, RUNNING, WEIGHTS_UNAVAILABLE, read_manifest
+from lerobot_dinov3.report.paper_table import ARCHITECTURES, REGIME_LABELS, SPLIT_LABELS, TASK_LABELS, paper_value
+from lerobot_dinov3.report.results import (
     LAST_K,
     CellResults,
     Spread,
@@ -20,6 +19,7 @@ from lerobot_dinov3.experiments.results import (
     summarize,
 )
 from lerobot_dinov3.stats import format_rate, wilson_interval
+from lerobot_dinov3.study import settings
 
 TABLE_COLUMNS = ["Task", "Architecture", "Split", "No Pretrained", "Dataset", "Parameters", "Frozen", "Finetuning"]
 STATE_TEXT = {
@@ -30,7 +30,7 @@ STATE_TEXT = {
     PENDING: "pending",
     DONE: "no result",
 }
-PAPER_COLUMNS = [f"{REGIME_LABELS[r]} (paper)" for r in study.REGIMES]
+PAPER_COLUMNS = [f"{REGIME_LABELS[r]} (paper)" for r in settings.REGIMES]
 
 
 def measured_text(runs: list[CellResults] | None, split: str, select: str) -> str:
@@ -66,7 +66,7 @@ def paper_text(task: str, encoder: str, split: str, regime: str) -> str:
 def table_rows(results: dict) -> list[tuple[str, str]]:
     """(task, encoder) pairs to show: every pair with a cell, in the paper's order."""
     present = {(t, e) for t, e, _ in results}
-    return [(t, e) for t in study.TASKS for e in ARCHITECTURES if (t, e) in present]
+    return [(t, e) for t in settings.TASKS for e in ARCHITECTURES if (t, e) in present]
 
 
 def table_i(results: dict, select: str) -> list[dict[str, str]]:
@@ -81,7 +81,7 @@ def table_i(results: dict, select: str) -> list[dict[str, str]]:
                 "Dataset": dataset,
                 "Parameters": params,
             }
-            for regime in study.REGIMES:
+            for regime in settings.REGIMES:
                 row[REGIME_LABELS[regime]] = measured_text(results.get((task, encoder, regime)), split, select)
                 row[f"{REGIME_LABELS[regime]} (paper)"] = paper_text(task, encoder, split, regime)
             rows.append(row)
@@ -182,16 +182,16 @@ def budget_lines(runs_dir: Path, results: dict) -> list[str]:
         s = res.status
         episodes = ", ".join(f"{k} {v}" for k, v in sorted(s.get("episodes", {}).items()))
         by_task.setdefault(res.cell.task, set()).add(f"{s.get('steps')} steps, rollouts per checkpoint: {episodes}")
-    for task in study.TASKS:
+    for task in settings.TASKS:
         for text in sorted(by_task.get(task, ())):
             lines.append(f"- {TASK_LABELS[task]}: {text}")
     # The Dataset/Parameters columns describe the study's default weights; say so when cells used others.
     sources = sorted({(r.cell.encoder, r.status.get("pretrained")) for r in done if r.status.get("pretrained")})
     for encoder, source in sources:
-        if source != study.PRETRAINED_SOURCES.get(encoder):
+        if source != settings.PRETRAINED_SOURCES.get(encoder):
             lines.append(
                 f"- {ARCHITECTURES[encoder][0]} frozen/finetune cells used weights from `{source}` "
-                f"(not the study's `{study.PRETRAINED_SOURCES.get(encoder)}`)"
+                f"(not the study's `{settings.PRETRAINED_SOURCES.get(encoder)}`)"
             )
     lines += policy_setting_lines(done)
     runs = read_manifest(runs_dir).get("runs", [])
@@ -236,7 +236,7 @@ def protocol_lines(results: dict) -> list[str]:
                 revisions.add(p.get("code_revision", "?"))
                 machines.add(machine_text(p))
     lines = []
-    for task in study.TASKS:
+    for task in settings.TASKS:
         for split in ("test", "train"):
             for text in sorted(seen.get((task, split), ())):
                 lines.append(f"- {TASK_LABELS[task]} {split} rows: {text}")

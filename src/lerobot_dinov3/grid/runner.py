@@ -16,7 +16,7 @@ import threading
 import time
 from pathlib import Path
 
-from lerobot_dinov3.experiments.cells import (
+from lerobot_dinov3.grid.cells import (
     DONE,
     FAILED,
     GRID_MANIFEST,
@@ -27,7 +27,7 @@ from lerobot_dinov3.experiments.cells import (
     read_manifest,
     write_json_atomic,
 )
-from lerobot_dinov3.experiments.grid_plan import Plan, asked_decay_steps, eval_command, train_command
+from lerobot_dinov3.grid.plan import Plan, asked_decay_steps, eval_command, train_command
 
 _STEP = re.compile(r"\bstep:(\d+)\b")
 _END_OF_TRAINING = "End of training"  # lerobot-train's last log line before the optional push and teardown
@@ -71,7 +71,7 @@ class Progress:
 
 
 def _first_error_line(log: Path, markers: tuple[str, ...] = ("Error", "error:")) -> str:
-    from lerobot_dinov3.experiments.logged_run import log_tail
+    from lerobot_dinov3.grid.logged_run import log_tail
 
     lines = [ln.strip() for ln in log_tail(log, 200).splitlines() if ln.strip() and not ln.startswith("=====")]
     hits = [ln for ln in lines if any(m in ln for m in markers)]
@@ -84,7 +84,7 @@ def resume_point(cell: Cell, say) -> Path | None:
     `train/damaged_checkpoints/`, never deleted (hours of training are not thrown away on a check's word),
     and `checkpoints/last` is pointed at the one before, which the resumed run then continues from. (A
     checkpoint newer than `last` was still being written when the run was killed: `train_cell` deletes it.)"""
-    from lerobot_dinov3.experiments.checkpoint_check import checkpoint_problem
+    from lerobot_dinov3.hub.checkpoint_check import checkpoint_problem
 
     checkpoints = cell.checkpoints()
     while checkpoints:
@@ -118,8 +118,8 @@ def _move_aside(checkpoint: Path, folder: Path) -> Path:
 
 def train_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[str, str]:
     """Bring the cell's training to its final step. Returns (status, message); status '' means trained."""
-    from lerobot_dinov3.experiments.logged_run import log_tail, run_logged
-    from lerobot_dinov3.experiments.weights import weights_failure
+    from lerobot_dinov3.grid.logged_run import log_tail, run_logged
+    from lerobot_dinov3.grid.weights import weights_failure
 
     final = plan.steps[cell.task]
     checkpoints = cell.checkpoints()
@@ -178,7 +178,7 @@ def _nothing_left_but_exit(cell: Cell, final: int) -> bool:
     """Asked once lerobot-train has logged the end of training: whether its final checkpoint is the published
     one (`checkpoints/last`) and whole, and nothing it is set to do after that line could take long: a push
     to the Hub, or Weights & Biases uploading what is left of the run as the process exits."""
-    from lerobot_dinov3.experiments.checkpoint_check import checkpoint_problem
+    from lerobot_dinov3.hub.checkpoint_check import checkpoint_problem
 
     last = cell.train_dir / "checkpoints" / "last"
     if not last.is_dir() or last.resolve().name != f"{final:06d}" or checkpoint_problem(last) is not None:
@@ -189,8 +189,8 @@ def _nothing_left_but_exit(cell: Cell, final: int) -> bool:
 
 
 def eval_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[str, str]:
-    from lerobot_dinov3.experiments.logged_run import run_logged
-    from lerobot_dinov3.experiments.provenance import eval_provenance, write_provenance
+    from lerobot_dinov3.grid.logged_run import run_logged
+    from lerobot_dinov3.grid.provenance import eval_provenance, write_provenance
 
     checkpoints = cell.checkpoints()
     for step in plan.eval_steps[cell.task]:
@@ -298,7 +298,7 @@ def _scheduler_name(cell: Cell) -> str | None:
 
 
 def run_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> str:
-    from lerobot_dinov3.experiments.weights import pretrained_weights_problem
+    from lerobot_dinov3.grid.weights import pretrained_weights_problem
 
     if cell.is_done() and not _extend_finished_cell(plan, cell, progress):
         return "skipped"
@@ -312,7 +312,7 @@ def run_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> str:
             return WEIGHTS_UNAVAILABLE
     status, message = "", ""
     if plan.args.budget_min:
-        from lerobot_dinov3.experiments.grid_budget import budgeted_plan
+        from lerobot_dinov3.grid.budget import budgeted_plan
 
         plan, status, message = budgeted_plan(plan, cell, lambda p: train_cell(p, cell, progress, env), progress.write)
     if not status:
@@ -346,7 +346,7 @@ def run_locked_cell(
     plan: Plan, cell: Cell, launcher: str = "local", job_id: str | None = None, progress: Progress | None = None
 ) -> str:
     """`run_cell` as the cell's only runner; 'busy' (and nothing touched) if another process runs it."""
-    from lerobot_dinov3.experiments.cell_lock import CellBusy, CellLock
+    from lerobot_dinov3.grid.cell_lock import CellBusy, CellLock
 
     progress = progress or Progress(1, enabled=False)
     try:

@@ -137,7 +137,7 @@ def eval_provenance(checkpoint: Path, split: str, cmd: list[str], init_states: i
 
 
 def write_provenance(out: Path, provenance: dict) -> Path:
-    from lerobot_dinov3.experiments.cells import write_json_atomic
+    from lerobot_dinov3.grid.cells import write_json_atomic
 
     path = out / PROVENANCE
     write_json_atomic(path, provenance)

@@ -114,7 +114,7 @@ def _minutes(meta: dict) -> str:
 
 
 def results_table(results_dir: Path, link_prefix: str = "docs/results/") -> str:
-    from lerobot_dinov3.experiments.paper_table import paper_value
+    from lerobot_dinov3.report.paper_table import paper_value
 
     rows = [
         "| task | encoder, from scratch | steps | test success, seeds 100000.. [95% CI] | on other seeds | "
@@ -193,7 +193,7 @@ def plot_curves(results_dir: Path) -> list[Path]:
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    from lerobot_dinov3.experiments.paper_table import paper_value
+    from lerobot_dinov3.report.paper_table import paper_value
     from lerobot_dinov3.stats import wilson_interval
 
     groups: dict[tuple[str, str], list[ArchivedRun]] = {}

@@ -1,0 +1,2 @@
+"""The study: its grid and settings (settings.py) and the `lerobot-train --config_path` files generated from them
+(write_configs.py -> configs/)."""
