@@ -22,7 +22,6 @@ LAYERS = [
     {"study"},
     {"grid"},
     {"report"},
-    {"experiments"},
     {"cli"},
 ]
 LAYER = {name: index for index, names in enumerate(LAYERS) for name in names}

@@ -344,37 +344,14 @@ def test_concurrent_pushes_to_one_repo_land_whole_one_after_the_other(hub, tmp_p
     _nothing_outside(hub)
 
 
-def _start_server(
-    root, tokens_file, port: int = 0, module: str = "lerobot_dinov3.hub.server", said: list | None = None
-) -> tuple[subprocess.Popen, str]:
-    proc = subprocess.Popen([sys.executable, "-m", module, "--root", str(root),
+def _start_server(root, tokens_file, port: int = 0) -> tuple[subprocess.Popen, str]:
+    proc = subprocess.Popen([sys.executable, "-m", "lerobot_dinov3.hub.server", "--root", str(root),
                              "--port", str(port), "--tokens", str(tokens_file)],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=subprocess_env())  # fmt: skip
     for line in proc.stdout:
-        if said is not None:
-            said.append(line)
         if line.startswith("Local Hub serving"):
             return proc, line.rsplit(" at ", 1)[1].strip()
     raise AssertionError(f"the server did not start: {proc.wait()}")
-
-
-def test_the_former_command_still_starts_the_server(tmp_path):
-    """`python -m lerobot_dinov3.experiments.local_hub` (the command before the server moved to hub/) serves
-    the same registry with the same flags, and says where the server is now."""
-    tokens_file = tmp_path / "tokens.json"
-    tokens_file.write_text(json.dumps({LAB: ["lab"]}))
-    said = []
-    proc, url = _start_server(
-        tmp_path / "registry", tokens_file, module="lerobot_dinov3.experiments.local_hub", said=said
-    )
-    try:
-        assert any("python -m lerobot_dinov3.hub.server" in line for line in said), said
-        server = SimpleNamespace(url=url)
-        assert _request(server, "POST", "/api/repos/create", {"name": "model", "organization": "lab"}, LAB)[0] == 200
-        assert _request(server, "POST", "/api/repos/create", {"name": "model", "organization": "lab"}, None)[0] == 401
-    finally:
-        proc.kill()
-        proc.wait()
 
 
 def test_a_server_killed_mid_push_keeps_the_previous_revision(tmp_path):
