@@ -88,7 +88,7 @@ def replay_errors(env_name: str, steps: int = 40) -> dict:
 
 def main() -> None:
     from dataset_sources import robomimic_demo, write_robomimic
-    from lerobot_dinov3.policy.precision import describe_machine
+    from lerobot_dinov3.grid.provenance import describe_machine
 
     print(f"# convert_throughput: robomimic-shaped demos of {FRAMES_PER_DEMO} frames, 2 x 84x84 cameras")
     print(f"# machine: {describe_machine()}")

@@ -75,7 +75,7 @@ def main() -> None:
     parser.add_argument("--skip-throughput", action="store_true")
     args = parser.parse_args()
     task = args.task
-    from lerobot_dinov3.policy.precision import describe_machine
+    from lerobot_dinov3.grid.provenance import describe_machine
 
     print(f"# machine: {describe_machine()}", flush=True)
     if not args.skip_rate:

@@ -179,7 +179,8 @@ def version(dist: str) -> str:
 
 
 def machine_section(report: Report, device: torch.device, sizes: Sizes, budget_s: float) -> None:
-    from lerobot_dinov3.policy.precision import choose_precision, describe_machine
+    from lerobot_dinov3.grid.provenance import describe_machine
+    from lerobot_dinov3.policy.precision import choose_precision
 
     def add(line: str) -> None:
         report.add("machine", line)

@@ -102,7 +102,7 @@ def main() -> None:
 
     print(f"# sim_step benchmark  {time.strftime('%Y-%m-%d %H:%M')}  {platform.node()}  cpus={os.cpu_count()}")
     print(f"# load average at start: {os.getloadavg()[0]:.2f}  MUJOCO_GL={os.environ['MUJOCO_GL']}")
-    from lerobot_dinov3.policy.precision import describe_machine
+    from lerobot_dinov3.grid.provenance import describe_machine
 
     print(f"# machine: {describe_machine()}")
     print(

@@ -31,7 +31,7 @@ BATCH, CAMERAS = 64, ("observation.images.agentview", "observation.images.robot0
 
 
 def machine() -> str:
-    from lerobot_dinov3.policy.precision import describe_machine
+    from lerobot_dinov3.grid.provenance import describe_machine
 
     return describe_machine()
 

@@ -134,7 +134,7 @@ def budgeted_plan(plan: Plan, cell: Cell, train, say) -> tuple[Plan, str, str]:
             eval_every,
             segment,
         )
-        from lerobot_dinov3.policy.precision import describe_machine
+        from lerobot_dinov3.grid.provenance import describe_machine
 
         write_json_atomic(
             record,

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import json
+import platform
 import subprocess
 import time
 from pathlib import Path
@@ -78,13 +79,33 @@ def _version(distribution: str) -> str | None:
         return None
 
 
+def cpu_model() -> str:
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        lines = []
+    models = [line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")]
+    return models[0] if models else platform.processor() or "unknown CPU"
+
+
+def describe_machine() -> str:
+    """One line naming the CPU and what it can do, for every figure this project reports (provenance.json,
+    budget.json, the benchmarks' output)."""
+    import torch
+
+    from lerobot_dinov3.policy.precision import cpu_bf16
+
+    return (
+        f"{cpu_model()}, {torch.get_num_threads()} threads, {cpu_bf16().describe()}, torch {torch.__version__}, "
+        f"python {platform.python_version()}"
+    )
+
+
 @functools.cache
 def machine() -> dict:
     """The CPU (model, threads, bf16 support, torch and Python versions) and the GPUs of this machine: the
     grid runs its lerobot-eval commands here, on a cluster in the cell's own job."""
     import torch
-
-    from lerobot_dinov3.policy.precision import describe_machine
 
     gpus = (
         [torch.cuda.get_device_name(i) for i in range(torch.cuda.device_count())] if torch.cuda.is_available() else []

@@ -26,7 +26,6 @@ import logging
 import os
 import platform
 from dataclasses import dataclass
-from pathlib import Path
 
 import torch
 
@@ -93,23 +92,6 @@ def cpu_bf16() -> CpuBf16:
         amx=bool(getattr(cpu, "_is_amx_tile_supported", lambda: False)()),
         avx512_bf16=bool(getattr(cpu, "_is_avx512_bf16_supported", lambda: False)()),
         onednn_cap=os.environ.get("ONEDNN_MAX_CPU_ISA") or os.environ.get("DNNL_MAX_CPU_ISA"),
-    )
-
-
-def cpu_model() -> str:
-    try:
-        lines = Path("/proc/cpuinfo").read_text().splitlines()
-    except OSError:
-        lines = []
-    models = [line.split(":", 1)[1].strip() for line in lines if line.startswith("model name")]
-    return models[0] if models else platform.processor() or "unknown CPU"
-
-
-def describe_machine() -> str:
-    """One line naming the CPU and what it can do, for every figure this project reports."""
-    return (
-        f"{cpu_model()}, {torch.get_num_threads()} threads, {cpu_bf16().describe()}, torch {torch.__version__}, "
-        f"python {platform.python_version()}"
     )
 
 
