@@ -163,6 +163,7 @@ def test_lerobot_train_on_the_cpu_config_trains_what_the_grid_trains(tmp_path):
     from conftest import make_robomimic_like_dataset
     from lerobot_dinov3.grid import cli as grid_cli
     from lerobot_dinov3.grid import plan as grid_plan
+    from lerobot_dinov3.grid.config import GridConfig
 
     dataset = make_robomimic_like_dataset(tmp_path / "lift", episodes=2, frames=24)
     parser = __import__("argparse").ArgumentParser()
@@ -171,7 +172,7 @@ def test_lerobot_train_on_the_cpu_config_trains_what_the_grid_trains(tmp_path):
         ["--out", str(tmp_path / "runs"), "--recipe", "cpu", "--tasks", "lift", "--encoders", "resnet18",
          "--dataset", f"lift={dataset}", "--splits", "test"]
     )  # fmt: skip
-    plan = grid_plan.make_plan(args)
+    plan = grid_plan.make_plan(GridConfig.from_args(args))
     plan.scripts = {"lerobot-train": "lerobot-train", "lerobot-eval": "lerobot-eval"}
     (cell,) = plan.cells
     command = grid_plan.train_command(plan, cell, None)
@@ -209,6 +210,7 @@ def test_grid_cpu_recipe_refuses_other_regimes(tmp_path):
     from lerobot_dinov3.errors import UserError
     from lerobot_dinov3.grid import cli as grid_cli
     from lerobot_dinov3.grid import plan as grid_plan
+    from lerobot_dinov3.grid.config import GridConfig
 
     dataset = make_robomimic_like_dataset(tmp_path / "lift", episodes=2, frames=24)
     parser = __import__("argparse").ArgumentParser()
@@ -216,7 +218,7 @@ def test_grid_cpu_recipe_refuses_other_regimes(tmp_path):
     args = parser.parse_args(["--out", str(tmp_path), "--recipe", "cpu", "--tasks", "lift", "--regimes", "frozen",
                               "--dataset", f"lift={dataset}", "--splits", "test"])  # fmt: skip
     with pytest.raises(UserError, match="scratch only"):
-        grid_plan.make_plan(args)
+        grid_plan.make_plan(GridConfig.from_args(args))
     args.regimes, args.encoders = None, "resnet18,dinov3_vits16"
     with pytest.raises(UserError, match="different steps"):
-        grid_plan.make_plan(args)
+        grid_plan.make_plan(GridConfig.from_args(args))

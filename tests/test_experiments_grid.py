@@ -32,6 +32,7 @@ from lerobot_dinov3.grid import cli as grid_cli
 from lerobot_dinov3.grid import plan as grid_plan
 from lerobot_dinov3.grid import runner as grid_runner
 from lerobot_dinov3.grid.cells import DONE, FAILED, PENDING, WEIGHTS_UNAVAILABLE, Cell
+from lerobot_dinov3.grid.config import GridConfig
 
 TOKEN = "hf_gridsecret_0123456789abcdef"
 
@@ -44,10 +45,10 @@ def lift_dataset(tmp_path_factory) -> Path:
     return root
 
 
-def grid_args(out: Path, *extra: str) -> argparse.Namespace:
+def grid_args(out: Path, *extra: str) -> GridConfig:
     parser = argparse.ArgumentParser()
     grid_cli.add_arguments(parser)
-    return parser.parse_args(["--out", str(out), *extra])
+    return GridConfig.from_args(parser.parse_args(["--out", str(out), *extra]))
 
 
 def plan_for(tmp_path, dataset, *extra):
@@ -200,6 +201,28 @@ def test_seeds_train_each_cell_once_per_seed(tmp_path, lift_dataset):
 def test_bad_grid_input(tmp_path, lift_dataset, extra, message):
     with pytest.raises(UserError, match=message):
         grid_plan.make_plan(grid_args(tmp_path / "runs", "--dataset", f"lift={lift_dataset}", *extra))
+
+
+def test_the_grid_config_is_the_flags_typed(tmp_path):
+    """The command's defaults are GridConfig's; its values are typed (no comma string or KEY=VALUE left), it
+    cannot be changed after the check, and a job gets it back from submitit's pickle as it was."""
+    import dataclasses
+    import pickle
+
+    from lerobot_dinov3.grid.jobs import CellJob
+
+    assert grid_args(tmp_path) == GridConfig(tmp_path)
+    config = grid_args(tmp_path, "--tasks", "lift,can,lift", "--seeds", "2,0", "--dataset", "lift=~/data/lift",
+                       "--sbatch=--account=robots", "--launcher", "slurm", "--train-arg=--num_workers=2")  # fmt: skip
+    assert config.tasks == ("lift", "can") and config.seeds == (2, 0) and config.train_arg == ("--num_workers=2",)
+    assert config.dataset == {"lift": Path("~/data/lift").expanduser()} and config.jobs.sbatch == {"account": "robots"}
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.steps = 10
+    job = pickle.loads(pickle.dumps(CellJob(config, "lift/resnet18/scratch")))
+    assert job.config == config and job.cell_name == "lift/resnet18/scratch"
+    # the checks hold however a config is built, not only from the command line
+    with pytest.raises(UserError, match="--eval-episodes must be positive, got 0"):
+        dataclasses.replace(config, eval_episodes=0)
 
 
 def test_dataset_checks(tmp_path, lift_dataset):

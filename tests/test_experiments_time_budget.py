@@ -15,6 +15,7 @@ from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.grid import budget as grid_budget
 from lerobot_dinov3.grid import time_budget
 from lerobot_dinov3.grid.cells import Cell
+from lerobot_dinov3.grid.config import GridConfig
 from lerobot_dinov3.grid.plan import Plan
 from lerobot_dinov3.grid.time_budget import steps_within_budget
 
@@ -90,7 +91,7 @@ class FakeTrainer:
     def __call__(self, plan: Plan):
         task = self.cell.task
         steps, save = plan.steps[task], plan.save_every[task]
-        self.runs.append((steps, save, list(plan.args.train_arg)))
+        self.runs.append((steps, save, list(plan.config.train_arg)))
         done = max(self.cell.checkpoints(), default=0)
         self.now += self.startup_s
         root = self.cell.train_dir / "checkpoints"
@@ -113,10 +114,11 @@ class FakeTrainer:
 
 
 def budget_plan(tmp_path: Path, max_steps: int, budget_min: float, eval_every=None, train_arg=()):
-    args = argparse.Namespace(budget_min=budget_min, eval_every=eval_every, train_arg=list(train_arg), batch_size=32)
+    config = GridConfig(tmp_path / "runs", budget_min=budget_min, eval_every=eval_every, train_arg=tuple(train_arg),
+                        batch_size=32)  # fmt: skip
     cell = Cell(tmp_path / "runs", "lift", "resnet18", "scratch")
     plan = Plan(tmp_path / "runs", [cell], {}, {"lift": max_steps}, {"lift": max_steps // 4}, {"lift": [max_steps]},
-                ["test"], {("lift", "test"): 50}, {}, args, tmp_path)  # fmt: skip
+                ["test"], {("lift", "test"): 50}, {}, config, tmp_path)  # fmt: skip
     return plan, cell
 
 
@@ -183,7 +185,7 @@ def test_a_decaying_tail_is_left_whole_to_the_last_run(tmp_path, monkeypatch):
     assert all(tail not in args and "--num_workers=2" in args for *_, args in trainer.runs)
     last_segment_end = trainer.runs[-1][0]
     assert final.steps["lift"] - last_segment_end >= 400  # the last run holds the whole tail
-    assert tail in final.args.train_arg
+    assert tail in final.config.train_arg
 
 
 def test_evaluated_checkpoints_exist_with_eval_every(tmp_path, monkeypatch):
@@ -198,7 +200,7 @@ def test_evaluated_checkpoints_exist_with_eval_every(tmp_path, monkeypatch):
 def test_a_run_that_cannot_be_timed_is_said_so(tmp_path):
     _, cell = budget_plan(tmp_path, 1200, budget_min=60)
     FakeTrainer(cell, lambda step: 1.0)(argparse.Namespace(steps={"lift": 40}, save_every={"lift": 40},
-                                                          args=argparse.Namespace(train_arg=[])))  # fmt: skip
+                                                          config=argparse.Namespace(train_arg=[])))  # fmt: skip
     with pytest.raises(UserError, match=r"after step 0 saved 1 checkpoint\(s\) \[40\].*two or more"):
         grid_budget.time_steps(cell, after=0)
 

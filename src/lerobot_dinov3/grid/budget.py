@@ -18,7 +18,6 @@ so the budget holds the same way locally, in submitit jobs and on SLURM.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import math
@@ -84,9 +83,8 @@ def with_steps(plan: Plan, task: str, steps: int, save_every: int, eval_every: i
 
 def _without_decay_tail(plan: Plan) -> Plan:
     """The timed segments train at the constant rate: a decaying tail belongs to the last run only."""
-    args = argparse.Namespace(**vars(plan.args))
-    args.train_arg = [a for a in args.train_arg if not a.startswith("--policy.scheduler_decay_steps=")]
-    return dataclasses.replace(plan, args=args)
+    train_arg = tuple(a for a in plan.config.train_arg if not a.startswith("--policy.scheduler_decay_steps="))
+    return dataclasses.replace(plan, config=dataclasses.replace(plan.config, train_arg=train_arg))
 
 
 def budgeted_plan(plan: Plan, cell: Cell, train, say) -> tuple[Plan, str, str]:
@@ -96,8 +94,8 @@ def budgeted_plan(plan: Plan, cell: Cell, train, say) -> tuple[Plan, str, str]:
     from lerobot_dinov3.grid.plan import asked_decay_steps
 
     started = time.time()
-    args, task = plan.args, cell.task
-    eval_every = args.eval_every
+    config, task = plan.config, cell.task
+    eval_every = config.eval_every
     max_steps = plan.steps[task]
     record = cell.dir / BUDGET_FILE
     if record.is_file():
@@ -113,7 +111,7 @@ def budgeted_plan(plan: Plan, cell: Cell, train, say) -> tuple[Plan, str, str]:
         # Interrupted while timing: steps of two runs cannot be timed against each other.
         shutil.rmtree(cell.train_dir)
     segment = max(MIN_SEGMENT, math.ceil(max_steps / 4 / 20) * 20)
-    decay = asked_decay_steps(args.train_arg)
+    decay = asked_decay_steps(config.train_arg)
     constant = _without_decay_tail(plan)
     done, target, save = 0, TIMED_TO, TIMED_FROM
     while True:
@@ -124,13 +122,13 @@ def budgeted_plan(plan: Plan, cell: Cell, train, say) -> tuple[Plan, str, str]:
         timing = time_steps(cell, after=done)
         done = target
         chosen = steps_within_budget(
-            args.budget_min * 60 - (time.time() - started),
+            config.budget_min * 60 - (time.time() - started),
             timing.seconds_per_step,
             done,
             max_steps,
             cell.encoder,
             sum(plan.episodes[(task, split)] for split in plan.splits),
-            plan.args.batch_size,
+            config.batch_size,
             eval_every,
             segment,
         )
@@ -140,7 +138,7 @@ def budgeted_plan(plan: Plan, cell: Cell, train, say) -> tuple[Plan, str, str]:
             record,
             {
                 **asdict(chosen),
-                "budget_min": args.budget_min,
+                "budget_min": config.budget_min,
                 "timed_steps": [timing.first_step, timing.last_step],
                 "machine": describe_machine(),
             },

@@ -32,15 +32,16 @@ from pathlib import Path
 
 from lerobot_dinov3.atomic_output import sigterm_as_interrupt
 from lerobot_dinov3.cli_args import add_repeatable
+from lerobot_dinov3.grid import jobs as grid_jobs
 from lerobot_dinov3.grid.cells import DONE, FAILED, NOT_RUN, WEIGHTS_UNAVAILABLE
+from lerobot_dinov3.grid.config import GridConfig
 from lerobot_dinov3.grid.plan import find_scripts, make_plan, print_plan, processes_note
 from lerobot_dinov3.grid.runner import BUSY, TRAINED, Progress, run_locked_cell, write_manifest
 from lerobot_dinov3.study import settings
 
 
 def add_arguments(parser) -> None:
-    from lerobot_dinov3.grid import jobs as grid_jobs
-
+    """The grid's flags; the defaults are GridConfig's."""
     parser.add_argument(
         "--status",
         type=Path,
@@ -48,12 +49,12 @@ def add_arguments(parser) -> None:
         help="print every cell's state under RUNS_DIR (pending, running with its job, done, "
         "failed with the reason and log) and exit",
     )
-    parser.add_argument("--tasks", default=",".join(settings.TASKS), help="comma list of %(default)s")
-    parser.add_argument("--encoders", default="dinov3_vits16,resnet18", help="comma list (default %(default)s)")
+    parser.add_argument("--tasks", default=",".join(GridConfig.tasks), help="comma list of %(default)s")
+    parser.add_argument("--encoders", default=",".join(GridConfig.encoders), help="comma list (default %(default)s)")
     parser.add_argument(
         "--recipe",
         choices=settings.RECIPES,
-        default="study",
+        default=GridConfig.recipe,
         help="which configs the cells train with: `study` (the paper's appendix, configs/<task>_<encoder>_<regime>"
         ".json) or `cpu` (the CPU recipe from scratch, configs/cpu/<task>_<encoder>.json, its steps and "
         "checkpoint interval read from the file unless given); default %(default)s",
@@ -77,7 +78,7 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--batch-size",
         type=int,
-        default=settings.BATCH_SIZE,
+        default=GridConfig.batch_size,
         help="samples per optimizer step, over all --processes (default %(default)s: 16 x 2 accumulation)",
     )
     parser.add_argument(
@@ -100,21 +101,30 @@ def add_arguments(parser) -> None:
         help="evaluate every N steps, a multiple of --save-every "
         "(default: every checkpoint); the final checkpoint is always evaluated",
     )
-    parser.add_argument("--eval-episodes", type=int, default=50, help="test rollouts per checkpoint (default 50)")
+    parser.add_argument(
+        "--eval-episodes", type=int, default=GridConfig.eval_episodes, help="test rollouts per checkpoint (default 50)"
+    )
     parser.add_argument(
         "--train-episodes",
         type=int,
         help="train rollouts per checkpoint (default: robomimic --eval-episodes, at most one per stored initial "
         "state; Push-T 6, seeds 0..5, as Diffusion Policy)",
     )
-    parser.add_argument("--splits", default="test,train", help="which rows to evaluate (default %(default)s)")
+    parser.add_argument(
+        "--splits", default=",".join(GridConfig.splits), help="which rows to evaluate (default %(default)s)"
+    )
     parser.add_argument(
         "--train-only",
         action="store_true",
         help="train each cell to --steps and evaluate nothing; the cell stays unfinished, and a later call "
         "without this flag (with the same or more --steps) trains on from there and evaluates",
     )
-    parser.add_argument("--eval-batch-size", type=int, default=0, help="parallel envs per lerobot-eval (0: auto)")
+    parser.add_argument(
+        "--eval-batch-size",
+        type=int,
+        default=GridConfig.eval_batch_size,
+        help="parallel envs per lerobot-eval (0: auto)",
+    )
     parser.add_argument("--device", help="--policy.device for training and evaluation (default: LeRobot's choice)")
     add_repeatable(
         parser,
@@ -141,14 +151,14 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--processes",
         type=int,
-        default=1,
+        default=GridConfig.processes,
         help="train each cell on N processes (accelerate launch, DDP: one per GPU; gloo on CPU); each process "
         "takes --batch-size / N, so the steps and epochs are those of one process",
     )
     parser.add_argument(
         "--train-exit-grace",
         type=float,
-        default=120.0,
+        default=GridConfig.train_exit_grace,
         metavar="SECONDS",
         help="end a training command still running this long after its final checkpoint is written and it has "
         "logged the end of training (a DDP teardown that hangs would otherwise hold the cell, or a cluster job, "
@@ -166,20 +176,19 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from lerobot_dinov3.grid import jobs as grid_jobs
-
     if args.status is not None:
         from lerobot_dinov3.grid.status import print_status
 
         return print_status(args.status.resolve())
-    grid_jobs.check_arguments(args)
-    plan = make_plan(args)
-    plan.scripts = find_scripts(args)
+    config = GridConfig.from_args(args)
+    launcher = config.jobs.launcher
+    plan = make_plan(config)
+    plan.scripts = find_scripts(config)
     if args.dry_run:
         print_plan(plan)
-        if args.launcher == "slurm":
+        if launcher == "slurm":
             print(f"\n# the sbatch script submitit writes for each cell ({plan.cells[0].name} shown):")
-            print(grid_jobs.sbatch_script(plan, args))
+            print(grid_jobs.sbatch_script(plan))
         return 0
 
     note = processes_note(plan)
@@ -192,9 +201,9 @@ def run(args) -> int:
     progress = Progress(len(plan.cells), enabled=not args.no_progress)
     outcomes: dict[str, list[str]] = {}
     with sigterm_as_interrupt(), contextlib.closing(progress):
-        if args.launcher != "local":
-            jobs = grid_jobs.submit(plan, args, progress.write)
-            if args.launcher == "slurm" and not args.wait:
+        if launcher != "local":
+            jobs = grid_jobs.submit(plan, progress.write)
+            if launcher == "slurm" and not config.jobs.wait:
                 progress.close()
                 print(
                     f"grid: {len(jobs)} job(s) submitted; where they stand: lerobot-dinov3 grid --status "
@@ -203,7 +212,7 @@ def run(args) -> int:
                 return 0
             if progress.bar is not None:
                 progress.bar.reset(total=len(jobs))  # the bar counts this call's jobs
-            grid_jobs.wait(jobs, progress, cancel_on_interrupt=args.launcher == "submitit-local")
+            grid_jobs.wait(jobs, progress, cancel_on_interrupt=launcher == "submitit-local")
             for cell in plan.cells:
                 outcome = cell.status().get("status", NOT_RUN) if cell.name in jobs else "skipped"
                 outcomes.setdefault(outcome, []).append(cell.name)

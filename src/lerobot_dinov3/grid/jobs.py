@@ -25,12 +25,11 @@ import time
 from pathlib import Path
 
 from lerobot_dinov3.cli_args import add_repeatable
-from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.grid.cell_lock import describe_holder, holder
 from lerobot_dinov3.grid.cells import FAILED, PENDING, Cell, write_json_atomic
+from lerobot_dinov3.grid.config import LAUNCHERS, GridConfig, JobsConfig
 from lerobot_dinov3.grid.runner import wants_more_steps
 
-LAUNCHERS = ("local", "slurm", "submitit-local")
 JOBS_FILE = "jobs.json"
 SUBMITIT_DIR = ".submitit"
 
@@ -40,30 +39,34 @@ def add_arguments(parser) -> None:
     group.add_argument(
         "--launcher",
         choices=LAUNCHERS,
-        default="local",
+        default=JobsConfig.launcher,
         help="local: cells one after another in this process (default); slurm: one SLURM job per "
         "cell through submitit; submitit-local: one concurrent local job per cell",
     )
     group.add_argument("--partition", help="SLURM partition (sbatch --partition)")
     group.add_argument("--gpus-per-cell", type=int, help="GPUs per job (default: --processes, or 0 with --device cpu)")
-    group.add_argument("--cpus-per-cell", type=int, default=8, help="CPUs per job (default %(default)s)")
-    group.add_argument("--mem-gb", type=int, default=64, help="memory per job in GB (default %(default)s)")
+    group.add_argument(
+        "--cpus-per-cell", type=int, default=JobsConfig.cpus_per_cell, help="CPUs per job (default %(default)s)"
+    )
+    group.add_argument(
+        "--mem-gb", type=int, default=JobsConfig.mem_gb, help="memory per job in GB (default %(default)s)"
+    )
     group.add_argument(
         "--time-min",
         type=int,
-        default=24 * 60,
+        default=JobsConfig.time_min,
         help="time limit per job in minutes; a cell that needs longer is requeued and resumes (default %(default)s)",
     )
     group.add_argument(
         "--signal-delay-s",
         type=int,
-        default=180,
+        default=JobsConfig.signal_delay_s,
         help="seconds before the time limit at which the job is told to stop and requeue (default %(default)s)",
     )
     group.add_argument(
         "--max-requeues",
         type=int,
-        default=20,
+        default=JobsConfig.max_requeues,
         help="how many times a cell may hit the time limit and be requeued (default %(default)s; "
         "preemptions do not count)",
     )
@@ -77,64 +80,41 @@ def add_arguments(parser) -> None:
     group.add_argument("--wait", action="store_true", help="slurm: wait for every job and print the summary")
 
 
-def check_arguments(args) -> None:
-    for name in ("gpus_per_cell", "cpus_per_cell", "mem_gb", "time_min", "signal_delay_s", "max_requeues"):
-        value = getattr(args, name)
-        if value is not None and value < (0 if name in ("gpus_per_cell", "max_requeues") else 1):
-            raise UserError(f"--{name.replace('_', '-')} must be positive, got {value}")
-    if args.signal_delay_s >= args.time_min * 60:
-        raise UserError(
-            f"--signal-delay-s ({args.signal_delay_s}) must be shorter than --time-min ({args.time_min} min)"
-        )
-    sbatch_options(args)
-    if args.launcher == "local" and (args.wait or args.sbatch or args.partition or args.job_setup):
-        raise UserError("--partition, --sbatch, --job-setup and --wait apply to --launcher slurm")
-
-
-def sbatch_options(args) -> dict[str, str]:
-    options = {}
-    for value in args.sbatch:
-        key, sep, rest = value.partition("=")
-        key = key.strip().lstrip("-")
-        if not sep or not key or not rest:
-            raise UserError(f"--sbatch expects KEY=VALUE (e.g. account=robots), got {value!r}")
-        options[key.replace("-", "_")] = rest
-    return options
-
-
-def executor_parameters(args) -> dict:
-    gpus = args.gpus_per_cell
+def executor_parameters(config: GridConfig) -> dict:
+    jobs = config.jobs
+    gpus = jobs.gpus_per_cell
     if gpus is None:
-        gpus = 0 if (args.device or "").startswith("cpu") else args.processes
+        gpus = 0 if (config.device or "").startswith("cpu") else config.processes
     params = {
-        "timeout_min": args.time_min,
+        "timeout_min": jobs.time_min,
         "nodes": 1,
         "tasks_per_node": 1,
-        "cpus_per_task": args.cpus_per_cell,
-        "mem_gb": args.mem_gb,
+        "cpus_per_task": jobs.cpus_per_cell,
+        "mem_gb": jobs.mem_gb,
         "gpus_per_node": gpus,
-        "slurm_signal_delay_s": args.signal_delay_s,
+        "slurm_signal_delay_s": jobs.signal_delay_s,
     }
-    if args.partition:
-        params["slurm_partition"] = args.partition
-    if args.sbatch:
-        params["slurm_additional_parameters"] = sbatch_options(args)
-    if args.job_setup:
-        params["slurm_setup"] = list(args.job_setup)
-        params["local_setup"] = list(args.job_setup)
+    if jobs.partition:
+        params["slurm_partition"] = jobs.partition
+    if jobs.sbatch:
+        params["slurm_additional_parameters"] = dict(jobs.sbatch)
+    if jobs.job_setup:
+        params["slurm_setup"] = list(jobs.job_setup)
+        params["local_setup"] = list(jobs.job_setup)
     return params
 
 
-def make_executor(plan, args):
+def make_executor(plan):
     import submitit
 
-    cluster = "slurm" if args.launcher == "slurm" else "local"
+    jobs = plan.config.jobs
+    cluster = "slurm" if jobs.launcher == "slurm" else "local"
     executor = submitit.AutoExecutor(
-        folder=job_folder(plan.runs_dir, args.launcher),
+        folder=job_folder(plan.runs_dir, jobs.launcher),
         cluster=cluster,
-        **{f"{cluster}_max_num_timeout": args.max_requeues},
+        **{f"{cluster}_max_num_timeout": jobs.max_requeues},
     )
-    executor.update_parameters(**executor_parameters(args))
+    executor.update_parameters(**executor_parameters(plan.config))
     return executor
 
 
@@ -146,10 +126,10 @@ def job_folder(runs_dir: Path, launcher: str) -> Path:
 
 
 class CellJob:
-    """What a job runs (pickled by submitit): one cell of the grid `args` describes."""
+    """What a job runs (pickled by submitit): one cell of the grid `config` describes."""
 
-    def __init__(self, args, cell_name: str):
-        self.args, self.cell_name = args, cell_name
+    def __init__(self, config: GridConfig, cell_name: str):
+        self.config, self.cell_name = config, cell_name
 
     def __call__(self) -> str:
         import submitit
@@ -157,11 +137,11 @@ class CellJob:
         from lerobot_dinov3.grid.plan import find_scripts, make_plan
         from lerobot_dinov3.grid.runner import run_locked_cell
 
-        plan = make_plan(self.args)
-        plan.scripts = find_scripts(self.args)
+        plan = make_plan(self.config)
+        plan.scripts = find_scripts(self.config)
         cell = next(c for c in plan.cells if c.name == self.cell_name)
         job_id = submitit.JobEnvironment().job_id
-        outcome = run_locked_cell(plan, cell, launcher=self.args.launcher, job_id=job_id)
+        outcome = run_locked_cell(plan, cell, launcher=self.config.jobs.launcher, job_id=job_id)
         if outcome == FAILED:
             raise RuntimeError(f"{cell.name}: {cell.status().get('message', 'failed')}")
         return outcome
@@ -172,16 +152,16 @@ class CellJob:
 
         from lerobot_dinov3.grid.plan import make_plan
 
-        cell = next(c for c in make_plan(self.args).cells if c.name == self.cell_name)
+        cell = next(c for c in make_plan(self.config).cells if c.name == self.cell_name)
         if not cell.is_done():
             job_id = submitit.JobEnvironment().job_id
             cell.set_status(
                 PENDING,
                 f"job {job_id} preempted or at its time limit; requeued, resumes from the last checkpoint",
                 job_id=job_id,
-                launcher=self.args.launcher,
+                launcher=self.config.jobs.launcher,
             )
-        return submitit.helpers.DelayedSubmission(CellJob(self.args, self.cell_name))
+        return submitit.helpers.DelayedSubmission(CellJob(self.config, self.cell_name))
 
 
 def read_jobs(runs_dir: Path) -> dict:
@@ -189,9 +169,10 @@ def read_jobs(runs_dir: Path) -> dict:
     return json.loads(path.read_text()) if path.is_file() else {}
 
 
-def submit(plan, args, say) -> dict[str, object]:
+def submit(plan, say) -> dict[str, object]:
     """Submit one job per cell that is neither done nor being run. Returns {cell name: submitit job}."""
-    executor = make_executor(plan, args)
+    launcher = plan.config.jobs.launcher
+    executor = make_executor(plan)
     jobs_record = read_jobs(plan.runs_dir)
     jobs = {}
     for cell in plan.cells:
@@ -203,19 +184,19 @@ def submit(plan, args, say) -> dict[str, object]:
             say(f"{cell.name}: being run by {describe_holder(running)}, skipped")
             continue
         previous = jobs_record.get(cell.name)
-        if previous and args.launcher == "slurm" and cell.status().get("status") == PENDING:
+        if previous and launcher == "slurm" and cell.status().get("status") == PENDING:
             state = slurm_state(plan.runs_dir, previous["job_id"])
             if state in ("PENDING", "REQUEUED", "RUNNING", "CONFIGURING", "RESIZING", "SUSPENDED"):
                 say(f"{cell.name}: job {previous['job_id']} is {state.lower()}, not submitted again")
                 continue
         executor.update_parameters(name=job_name(cell))
-        job = executor.submit(CellJob(args, cell.name))
+        job = executor.submit(CellJob(plan.config, cell.name))
         cell.dir.mkdir(parents=True, exist_ok=True)
-        cell.set_status(PENDING, f"submitted as job {job.job_id}", job_id=job.job_id, launcher=args.launcher)
-        folder = str(job_folder(plan.runs_dir, args.launcher)).replace("%j", job.job_id)
+        cell.set_status(PENDING, f"submitted as job {job.job_id}", job_id=job.job_id, launcher=launcher)
+        folder = str(job_folder(plan.runs_dir, launcher)).replace("%j", job.job_id)
         jobs_record[cell.name] = {
             "job_id": job.job_id,
-            "launcher": args.launcher,
+            "launcher": launcher,
             "submitted": time.time(),
             "folder": folder,
         }
@@ -260,7 +241,7 @@ def slurm_state(runs_dir: Path, job_id: str) -> str:
         return "UNKNOWN"
 
 
-def sbatch_script(plan, args) -> str:
+def sbatch_script(plan) -> str:
     """The sbatch file submitit would write for the first cell's job (for --dry-run; no cluster needed)."""
     import submitit
 
@@ -269,8 +250,10 @@ def sbatch_script(plan, args) -> str:
         def affinity(cls) -> int:
             return 2  # writing the script needs no srun; only submitting does
 
-    executor = OfflineSlurmExecutor(folder=job_folder(plan.runs_dir, "slurm"), max_num_timeout=args.max_requeues)
-    params = executor_parameters(args)
+    executor = OfflineSlurmExecutor(
+        folder=job_folder(plan.runs_dir, "slurm"), max_num_timeout=plan.config.jobs.max_requeues
+    )
+    params = executor_parameters(plan.config)
     generic = {k: v for k, v in params.items() if not k.startswith(("slurm_", "local_"))}
     specific = {k[len("slurm_") :]: v for k, v in params.items() if k.startswith("slurm_")}
     converted = executor._convert_parameters({**generic, "name": job_name(plan.cells[0])})

@@ -14,37 +14,8 @@ from pathlib import Path
 
 from lerobot_dinov3.errors import UserError
 from lerobot_dinov3.grid.cells import Cell
+from lerobot_dinov3.grid.config import GridConfig
 from lerobot_dinov3.study import settings
-
-
-def _comma_list(value: str, valid, what: str) -> list[str]:
-    items = [v.strip() for v in value.split(",") if v.strip()]
-    unknown = [v for v in items if v not in valid]
-    if not items or unknown:
-        raise UserError(f"unknown {what} {', '.join(unknown) or repr(value)}; valid: {', '.join(valid)}")
-    return list(dict.fromkeys(items))
-
-
-def _seeds(value: str | None) -> list[int] | None:
-    """`--seeds 0,1,2`: the training seeds, each cell trained once per seed (None: once, with its config's seed)."""
-    if value is None:
-        return None
-    items = [v.strip() for v in value.split(",") if v.strip()]
-    if not items or not all(v.isdigit() for v in items):
-        raise UserError(f"--seeds expects a comma list of non-negative integers (e.g. 0,1,2), got {value!r}")
-    return list(dict.fromkeys(int(v) for v in items))
-
-
-def _pairs(values: list[str], valid, what: str) -> dict[str, str]:
-    out = {}
-    for value in values:
-        key, sep, rest = value.partition("=")
-        if not sep or not rest:
-            raise UserError(f"--{what} expects KEY=VALUE, got {value!r}")
-        if key not in valid:
-            raise UserError(f"--{what} {value!r}: unknown {key!r}; valid: {', '.join(valid)}")
-        out[key] = rest
-    return out
 
 
 @dataclass
@@ -118,19 +89,12 @@ class Plan:
     splits: list[str]
     episodes: dict[tuple[str, str], int]  # (task, split) -> rollouts per checkpoint
     pretrained: dict[str, str]
-    args: object
+    config: GridConfig
     config_dir: Path
     scripts: dict[str, str] = field(default_factory=dict)
 
     def config_path(self, cell: Cell) -> Path:
-        return self.config_dir / recipe_config_name(self.args.recipe, cell.task, cell.encoder, cell.regime)
-
-    @property
-    def process_batch(self) -> int:
-        """lerobot-train's --batch_size: one process's share of --batch-size (LeRobot's effective batch is
-        batch_size x processes, and the steps are planned for --batch-size), so N processes train the
-        same samples in the same steps as one."""
-        return self.args.batch_size // self.args.processes
+        return self.config_dir / recipe_config_name(self.config.recipe, cell.task, cell.encoder, cell.regime)
 
 
 def recipe_config_name(recipe: str, task: str, encoder: str, regime: str) -> str:
@@ -156,74 +120,43 @@ def _script(name: str) -> str:
     return found
 
 
-def find_scripts(args) -> dict[str, str]:
-    names = ("lerobot-train", "lerobot-eval") + (("accelerate",) if args.processes > 1 else ())
+def find_scripts(config: GridConfig) -> dict[str, str]:
+    names = ("lerobot-train", "lerobot-eval") + (("accelerate",) if config.processes > 1 else ())
     return {name: _script(name) for name in names}
 
 
-def make_plan(args) -> Plan:
+def make_plan(config: GridConfig) -> Plan:
+    """The cells `config` asks for, with the datasets they train on read and checked, and the recipe's
+    files found: what needs the filesystem, so a job plans again where it runs."""
     from lerobot_dinov3.study.write_configs import CONFIG_DIR
 
-    if args.out is None:
-        raise UserError("--out RUNS_DIR is required (or --status RUNS_DIR to see where a grid stands)")
-    if args.processes < 1:
-        raise UserError(f"--processes must be positive, got {args.processes}")
-    if args.batch_size is not None and args.batch_size > 0 and args.batch_size % args.processes:
-        raise UserError(
-            f"--batch-size {args.batch_size} does not divide over --processes {args.processes}; pass a "
-            "--batch-size that is a multiple of --processes (it is the effective batch, split over the processes)"
-        )
-    if args.budget_min is not None and not args.budget_min > 0:
-        raise UserError(f"--budget-min must be a positive number of minutes, got {args.budget_min}")
-    if not args.train_exit_grace >= 0:
-        raise UserError(f"--train-exit-grace must be 0 or more seconds, got {args.train_exit_grace}")
-
-    tasks = _comma_list(args.tasks, list(settings.TASKS), "task")
-    encoders = _comma_list(args.encoders, settings.ENCODERS, "encoder")
-    regimes = _comma_list(
-        args.regimes or ("scratch" if args.recipe == "cpu" else ",".join(settings.REGIMES)), settings.REGIMES, "regime"
-    )
-    if args.recipe == "cpu" and regimes != ["scratch"]:
-        raise UserError(f"--recipe cpu trains from scratch only; got --regimes {args.regimes}")
-    splits = _comma_list(args.splits, settings.SPLITS, "split")
-    pretrained = {**settings.PRETRAINED_SOURCES, **_pairs(args.pretrained, settings.ENCODERS, "pretrained")}
-    for name, value in (
-        ("steps", args.steps),
-        ("epochs", args.epochs),
-        ("save-every", args.save_every),
-        ("eval-every", args.eval_every),
-        ("eval-episodes", args.eval_episodes),
-        ("train-episodes", args.train_episodes),
-        ("batch-size", args.batch_size),
-    ):
-        if value is not None and value <= 0:
-            raise UserError(f"--{name} must be positive, got {value}")
-    if args.eval_batch_size < 0:
-        raise UserError(f"--eval-batch-size must be >= 0, got {args.eval_batch_size}")
-
-    given = _pairs(args.dataset, list(settings.TASKS), "dataset")
-    roots: dict[str, Path] = {t: Path(r).expanduser() for t, r in given.items() if t in tasks}
+    tasks, encoders, regimes = config.tasks, config.encoders, config.regimes
+    pretrained = {**settings.PRETRAINED_SOURCES, **config.pretrained}
+    roots: dict[str, Path] = {t: r for t, r in config.dataset.items() if t in tasks}
     for task in tasks:
-        if task not in roots and args.datasets_dir is not None and (args.datasets_dir / task).is_dir():
-            roots[task] = args.datasets_dir / task
+        if task not in roots and config.datasets_dir is not None and (config.datasets_dir / task).is_dir():
+            roots[task] = config.datasets_dir / task
     missing = [t for t in tasks if t not in roots]
     if missing:
-        where = f" (looked for {', '.join(str(args.datasets_dir / t) for t in missing)})" if args.datasets_dir else ""
+        where = (
+            f" (looked for {', '.join(str(config.datasets_dir / t) for t in missing)})" if config.datasets_dir else ""
+        )
         raise UserError(f"no dataset for {', '.join(missing)}{where}; pass --dataset TASK=ROOT or --datasets-dir DIR")
-    datasets = {t: inspect_dataset(t, roots[t].resolve(), "train" in splits) for t in tasks}
+    datasets = {t: inspect_dataset(t, roots[t].resolve(), "train" in config.splits) for t in tasks}
 
-    config_dir = (args.config_dir or CONFIG_DIR / (settings.CPU_RECIPE_DIR if args.recipe == "cpu" else "")).resolve()
+    recipe_dir = settings.CPU_RECIPE_DIR if config.recipe == "cpu" else ""
+    config_dir = (config.config_dir or CONFIG_DIR / recipe_dir).resolve()
     for task in tasks:
         for encoder in encoders:
             for regime in regimes:
-                path = config_dir / recipe_config_name(args.recipe, task, encoder, regime)
+                path = config_dir / recipe_config_name(config.recipe, task, encoder, regime)
                 if not path.is_file():
                     raise UserError(f"config {path} not found")
     recipe = {}  # the cpu recipe's steps and checkpoint interval per task, from its files
-    if args.recipe == "cpu" and not args.epochs:
+    if config.recipe == "cpu" and not config.epochs:
         for task in tasks:
             found = {_recipe_defaults(config_dir / settings.cpu_config_name(task, e)) for e in encoders}
-            if len(found) > 1 and not (args.steps and args.save_every):
+            if len(found) > 1 and not (config.steps and config.save_every):
                 raise UserError(
                     f"{task}: the cpu recipe trains {', '.join(encoders)} for different steps "
                     f"({sorted(found)}); run one encoder per call, or pass --steps and --save-every"
@@ -233,17 +166,17 @@ def make_plan(args) -> Plan:
     steps, save_every, eval_steps, episodes = {}, {}, {}, {}
     for task in tasks:
         ds = datasets[task]
-        n = args.steps or (
+        n = config.steps or (
             recipe[task][0]
             if task in recipe
-            else settings.steps_for_epochs(args.epochs or settings.EPOCHS, ds.episodes, ds.frames, args.batch_size)
+            else settings.steps_for_epochs(config.epochs or settings.EPOCHS, ds.episodes, ds.frames, config.batch_size)
         )
-        save = args.save_every or (
+        save = config.save_every or (
             min(recipe[task][1], n)
-            if task in recipe and not args.steps
+            if task in recipe and not config.steps
             else max(1, math.ceil(n * settings.CHECKPOINT_EVERY_EPOCHS / settings.EPOCHS))
         )
-        every = args.eval_every or save
+        every = config.eval_every or save
         if every % save:
             raise UserError(
                 f"--eval-every ({every}) must be a multiple of --save-every ({save}): only saved "
@@ -251,20 +184,21 @@ def make_plan(args) -> Plan:
             )
         steps[task], save_every[task] = n, save
         eval_steps[task] = sorted({s for s in range(every, n + 1, every)} | {n})
-        episodes[(task, "test")] = args.eval_episodes
+        episodes[(task, "test")] = config.eval_episodes
         if settings.TASKS[task].env_type == "pusht_dp":
             # Diffusion Policy's Push-T train rows: seeds 0.. (n_train 6), never a repeated start.
-            episodes[(task, "train")] = args.train_episodes or settings.PUSHT_TRAIN_EPISODES
+            episodes[(task, "train")] = config.train_episodes or settings.PUSHT_TRAIN_EPISODES
         else:
             # One rollout per stored initial state at most: more would repeat the same starts.
-            wanted = args.train_episodes or args.eval_episodes
+            wanted = config.train_episodes or config.eval_episodes
             episodes[(task, "train")] = min(wanted, ds.init_states) if ds.init_states else wanted
 
-    runs_dir = args.out.resolve()
-    seeds = _seeds(args.seeds) or [None]
+    runs_dir = config.out.resolve()
+    seeds = config.seeds or [None]
     cells = [Cell(runs_dir, t, e, r, seed) for t in tasks for e in encoders for r in regimes for seed in seeds]
+    splits = list(config.splits)
     return Plan(
-        runs_dir, cells, datasets, steps, save_every, eval_steps, splits, episodes, pretrained, args, config_dir
+        runs_dir, cells, datasets, steps, save_every, eval_steps, splits, episodes, pretrained, config, config_dir
     )
 
 
@@ -273,7 +207,7 @@ def launcher_prefix(plan: Plan) -> list[str]:
     its torchrun launcher also starts N CPU processes over gloo where there is no GPU). Each launch gets a free
     rendezvous port: two cells on one machine (submitit-local, or two SLURM jobs sharing a node) would both
     take torchrun's default 29500, and the second would fail with EADDRINUSE."""
-    processes = plan.args.processes
+    processes = plan.config.processes
     if processes == 1:
         return [plan.scripts["lerobot-train"]]
     return [
@@ -314,7 +248,7 @@ def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]
                 f"--steps={plan.steps[cell.task]}",
                 f"--save_freq={plan.save_every[cell.task]}",
             ]
-            + decay_tail_on_resume(plan.args.train_arg)
+            + decay_tail_on_resume(plan.config.train_arg)
         )
     cmd += [
         f"--config_path={plan.config_path(cell)}",
@@ -324,7 +258,7 @@ def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]
         f"--job_name={cell.task}_{cell.encoder}_{cell.regime}" + ("" if cell.seed is None else f"_seed{cell.seed}"),
         f"--steps={plan.steps[cell.task]}",
         f"--save_freq={plan.save_every[cell.task]}",
-        f"--batch_size={plan.process_batch}",
+        f"--batch_size={plan.config.process_batch}",
     ]
     if cell.seed is not None:
         cmd.append(f"--seed={cell.seed}")
@@ -332,9 +266,9 @@ def train_command(plan: Plan, cell: Cell, resume_from: Path | None) -> list[str]
         cmd.append(f"--env.action_space={ds.action_mode}")
     if cell.regime != "scratch":
         cmd.append(f"--policy.pretrained_encoder={plan.pretrained[cell.encoder]}")
-    if plan.args.device:
-        cmd.append(f"--policy.device={plan.args.device}")
-    return cmd + list(plan.args.train_arg)
+    if plan.config.device:
+        cmd.append(f"--policy.device={plan.config.device}")
+    return cmd + list(plan.config.train_arg)
 
 
 def _last_train_arg(train_args: list[str], flag: str) -> str | None:
@@ -392,21 +326,21 @@ def eval_command(plan: Plan, cell: Cell, checkpoint: Path, split: str, out: Path
         cmd += [f"--seed={settings.TRAIN_START_SEED}", f"--env.init_states_path={ds.root}"]
     n = plan.episodes[(cell.task, split)]
     cmd += [f"--eval.n_episodes={n}", f"--output_dir={out}"]
-    if plan.args.eval_batch_size:
-        cmd.append(f"--eval.batch_size={min(plan.args.eval_batch_size, n)}")
-    if plan.args.device:
-        cmd.append(f"--policy.device={plan.args.device}")
-    return cmd + list(plan.args.eval_arg)
+    if plan.config.eval_batch_size:
+        cmd.append(f"--eval.batch_size={min(plan.config.eval_batch_size, n)}")
+    if plan.config.device:
+        cmd.append(f"--policy.device={plan.config.device}")
+    return cmd + list(plan.config.eval_arg)
 
 
 def processes_note(plan: Plan) -> str | None:
     """What --processes N does to the batch, said before anything trains; None for one process."""
-    n = plan.args.processes
+    n = plan.config.processes
     if n == 1:
         return None
     return (
-        f"grid: --processes {n}: each process trains on batch {plan.process_batch} (--batch_size), an effective "
-        f"batch of {plan.args.batch_size} per step, for the planned steps: the same samples and epochs as one process"
+        f"grid: --processes {n}: each process trains on batch {plan.config.process_batch} (--batch_size), an "
+        f"effective batch of {plan.config.batch_size} per step, for the planned steps: the same samples and epochs as one process"
     )
 
 
@@ -421,7 +355,7 @@ def print_plan(plan: Plan) -> None:
             f"{task}: {ds.root} ({ds.episodes} episodes, {ds.frames} frames, actions {ds.action_mode or '-'}, "
             f"{ds.init_states} initial states) -> {plan.steps[task]} steps, checkpoints every "
             f"{plan.save_every[task]}, "
-            + ("not evaluated (--train-only)" if plan.args.train_only else f"evaluated at {plan.eval_steps[task]}")
+            + ("not evaluated (--train-only)" if plan.config.train_only else f"evaluated at {plan.eval_steps[task]}")
         )
     for cell in plan.cells:
         state = "done, skipped" if cell.is_done() else cell.status()["status"]

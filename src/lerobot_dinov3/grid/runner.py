@@ -161,7 +161,7 @@ def train_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> tuple[s
         env,
         on_line,
         finished=lambda: ended.is_set() and nothing_left_but_exit(),
-        exit_grace_s=plan.args.train_exit_grace,
+        exit_grace_s=plan.config.train_exit_grace,
     )
     if code != 0:
         problem = weights_failure(log_tail(log, 200).splitlines())
@@ -276,7 +276,7 @@ def _extend_finished_cell(plan: Plan, cell: Cell, progress: Progress) -> bool:
             f"resumed, it follows the {asked}-step schedule from step {done_steps}, so the rate "
             "jumps there (constant_with_warmup does not)"
         )
-    tail = asked_decay_steps(plan.args.train_arg)
+    tail = asked_decay_steps(plan.config.train_arg)
     if tail:
         progress.write(f"{cell.name}: the learning rate decays to zero over steps {max(0, asked - tail)}-{asked}")
     cell.reopen(message)
@@ -311,13 +311,13 @@ def run_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> str:
             cell.set_status(WEIGHTS_UNAVAILABLE, problem, source=source)
             return WEIGHTS_UNAVAILABLE
     status, message = "", ""
-    if plan.args.budget_min:
+    if plan.config.budget_min:
         from lerobot_dinov3.grid.budget import budgeted_plan
 
         plan, status, message = budgeted_plan(plan, cell, lambda p: train_cell(p, cell, progress, env), progress.write)
     if not status:
         status, message = train_cell(plan, cell, progress, env)
-    if not status and plan.args.train_only:
+    if not status and plan.config.train_only:
         steps = plan.steps[cell.task]
         cell.set_status(PENDING, f"trained to step {steps}; not evaluated (--train-only)", trained_steps=steps)
         return TRAINED
@@ -326,7 +326,7 @@ def run_cell(plan: Plan, cell: Cell, progress: Progress, env: dict) -> str:
     if status:
         cell.set_status(status, message, **({"source": source} if source else {}))
         return status
-    if plan.args.prune_training_state:
+    if plan.config.prune_training_state:
         prune_training_state(cell)
     ds = plan.datasets[cell.task]
     cell.mark_done(
@@ -371,10 +371,10 @@ def write_manifest(plan: Plan) -> None:
             "eval_steps": plan.eval_steps,
             "splits": plan.splits,
             "episodes": {f"{t}/{s}": n for (t, s), n in plan.episodes.items()},
-            "batch_size": plan.args.batch_size,
-            "processes": plan.args.processes,
+            "batch_size": plan.config.batch_size,
+            "processes": plan.config.processes,
             "seeds": sorted({c.seed for c in plan.cells if c.seed is not None}) or None,
-            "device": plan.args.device,
+            "device": plan.config.device,
             "datasets": {t: str(d.root) for t, d in plan.datasets.items()},
             "pretrained": plan.pretrained,
         }
