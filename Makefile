@@ -38,10 +38,10 @@ $(STAMP): pyproject.toml
 	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
 ifeq ($(INSTALLER),uv)
 	$(VENV)/bin/python -m pip install -q 'uv>=0.5'
-	$(VENV)/bin/uv pip install -q --python $(VENV)/bin/python --compile-bytecode -e '.[test]'
+	$(VENV)/bin/uv pip install -q --python $(VENV)/bin/python --compile-bytecode -e '.[all,test]'
 else ifeq ($(INSTALLER),pip)
 	$(VENV)/bin/python -m pip install -q --upgrade pip
-	$(VENV)/bin/python -m pip install -q -e '.[test]'
+	$(VENV)/bin/python -m pip install -q -e '.[all,test]'
 else
 	$(error INSTALLER must be uv or pip, not '$(INSTALLER)')
 endif

@@ -12,7 +12,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "lerobot_dinov3"
 LAYERS = [
-    {"features", "errors", "stats", "eval_results", "atomic_output", "cli_args"},
+    {"features", "errors", "stats", "eval_results", "atomic_output", "cli_args", "extras"},
     {"sim"},
     {"envs"},
     {"policy"},

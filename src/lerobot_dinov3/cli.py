@@ -12,6 +12,7 @@ import importlib
 import sys
 
 from lerobot_dinov3.errors import UserError
+from lerobot_dinov3.extras import MissingExtra
 
 # name -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -57,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args._run(args) or 0)
-    except UserError as err:
+    except (UserError, MissingExtra) as err:
         print(f"lerobot-dinov3 {args.command}: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

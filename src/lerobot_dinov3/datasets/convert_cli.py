@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from lerobot_dinov3.cli_args import add_format_commands, add_output_flags
+from lerobot_dinov3.extras import require_extra
 
 
 def _add_common(parser: argparse.ArgumentParser) -> None:
@@ -43,6 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    require_extra("sim", "lerobot-dinov3 convert")
     from lerobot_dinov3.datasets.writer import write_dataset
 
     if args.source_format == "robomimic":

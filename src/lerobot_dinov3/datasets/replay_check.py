@@ -25,6 +25,7 @@ import numpy as np
 
 from lerobot_dinov3 import features as layout
 from lerobot_dinov3.errors import UserError
+from lerobot_dinov3.extras import require_extra
 
 # Mean absolute difference (0-255 scale) between a decoded video frame and the env's render of the same state:
 # AV1 at CRF 30 on 84-96 px frames leaves ~1-3; another scene, camera or channel order leaves tens.
@@ -163,6 +164,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
+    require_extra("sim", "lerobot-dinov3 replay")
     if args.episodes <= 0 or args.image_every <= 0:
         raise UserError(f"--episodes and --image-every must be positive, got {args.episodes}, {args.image_every}")
 

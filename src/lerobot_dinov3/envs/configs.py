@@ -23,6 +23,7 @@ from lerobot.envs.configs import EnvConfig
 
 from lerobot_dinov3 import features as layout
 from lerobot_dinov3.envs.init_states import resolve_init_states_path
+from lerobot_dinov3.extras import require_extra
 from lerobot_dinov3.sim.render import RENDER_SETTINGS  # light: mujoco is imported lazily there
 
 _FEATURE_TYPES = {"video": FeatureType.VISUAL, "image": FeatureType.VISUAL}
@@ -130,6 +131,7 @@ class RobomimicEnvConfig(_GymKwargsFromFields, EnvConfig):
         return [t.strip() for t in str(self.task).split(",") if t.strip()]
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False):
+        require_extra("sim", "--env.type=robomimic", ("robosuite", "mujoco", "scipy"))
         from lerobot_dinov3.envs.robomimic_env import make_robomimic_env
         from lerobot_dinov3.envs.vector import build_vector_env
 
@@ -176,6 +178,7 @@ class PushtDPEnvConfig(_GymKwargsFromFields, EnvConfig):
         self.features_map = dict(keys)
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False):
+        require_extra("sim", "--env.type=pusht_dp", ("gym_pusht", "pymunk"))
         from lerobot_dinov3.envs.pusht_env import make_pusht_env
         from lerobot_dinov3.envs.vector import build_vector_env
 

@@ -12,6 +12,7 @@ import time
 
 from lerobot_dinov3.cli_args import add_format_commands, add_output_flags
 from lerobot_dinov3.errors import UserError
+from lerobot_dinov3.extras import require_extra
 from lerobot_dinov3.features import ROBOMIMIC_TASKS
 
 # The experts rarely fail (benchmarks/results/generate_demos.txt): this many attempts per demo asked for
@@ -37,6 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    require_extra("sim", "lerobot-dinov3 generate")
     from tqdm import tqdm
 
     from lerobot_dinov3.atomic_output import atomic_output

@@ -32,6 +32,7 @@ from pathlib import Path
 
 from lerobot_dinov3.atomic_output import sigterm_as_interrupt
 from lerobot_dinov3.cli_args import add_repeatable
+from lerobot_dinov3.extras import SIM_MODULES, require_extra
 from lerobot_dinov3.grid import jobs as grid_jobs
 from lerobot_dinov3.grid.cells import DONE, FAILED, NOT_RUN, WEIGHTS_UNAVAILABLE
 from lerobot_dinov3.grid.config import GridConfig
@@ -182,6 +183,9 @@ def run(args) -> int:
         return print_status(args.status.resolve())
     config = GridConfig.from_args(args)
     launcher = config.jobs.launcher
+    require_extra("study", "lerobot-dinov3 grid", SIM_MODULES)
+    if launcher != "local":
+        require_extra("slurm", f"--launcher {launcher}")
     plan = make_plan(config)
     plan.scripts = find_scripts(config)
     if args.dry_run:

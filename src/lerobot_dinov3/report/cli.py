@@ -20,6 +20,7 @@ import os
 from pathlib import Path
 
 from lerobot_dinov3.errors import UserError
+from lerobot_dinov3.extras import require_extra
 from lerobot_dinov3.report.render import csv_text, markdown_report
 from lerobot_dinov3.report.results import LAST_K, SELECTIONS, collect
 from lerobot_dinov3.report.tables import (
@@ -100,6 +101,7 @@ def write_report(
 
 
 def run(args) -> int:
+    require_extra("study", "lerobot-dinov3 report", ("scipy",) if args.no_plots else ("scipy", "matplotlib"))
     if args.readme is not None:
         from lerobot_dinov3.report.results_archive import results_table, update_readme
 
