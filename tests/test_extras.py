@@ -48,9 +48,9 @@ config = DiffusionDinov3Config(
     vision_encoder="resnet18", encoder_regime="scratch", crop_shape=(72, 88), down_dims=(16, 32, 64),
     device="cpu", use_ema=False)
 policy = DiffusionDinov3Policy(config)
-stats = {"observation.images.front": {"mean": torch.full((3, 1, 1), 0.5), "std": torch.full((3, 1, 1), 0.2)},
-         "observation.state": {"mean": torch.zeros(6), "std": torch.ones(6)},
-         "action": {"min": -torch.ones(6), "max": torch.ones(6), "mean": torch.zeros(6), "std": torch.ones(6)}}
+stats = {key: {"min": torch.zeros(shape), "max": torch.ones(shape), "mean": torch.full(shape, 0.5),
+               "std": torch.full(shape, 0.2)}
+         for key, shape in (("observation.images.front", (3, 1, 1)), ("observation.state", (6,)), ("action", (6,)))}
 pre, post = make_pre_post_processors(config, dataset_stats=stats)
 batch = {"observation.images.front": torch.rand(2, 2, 3, 80, 100), "observation.state": torch.randn(2, 2, 6),
          "action": torch.rand(2, 16, 6) * 2 - 1, "action_is_pad": torch.zeros(2, 16, dtype=torch.bool)}
@@ -101,10 +101,10 @@ print(json.dumps(out))
         assert code == 2 and len(stderr.strip().splitlines()) == 1, (name, stderr)
         assert stderr.startswith(f"lerobot-dinov3 {name if name != 'slurm' else 'grid'}: error: "), (name, stderr)
         assert f"pip install '{DISTRIBUTION}[{extra}]'" in stderr, (name, stderr)
-    assert "--launcher slurm needs submitit" in said["slurm"][1]
+    assert "submitit not installed, needed by --launcher slurm" in said["slurm"][1]
 
     eval_path = "from lerobot.envs.factory import make_env\nfrom lerobot_dinov3.envs import configs\n"
     for env in ("RobomimicEnvConfig()", "PushtDPEnvConfig()"):
         out = _run_without(EXTRAS["sim"], eval_path + f"make_env(configs.{env}, n_envs=1)\n")
         assert out.returncode == 1 and len(out.stderr.strip().splitlines()) == 1, out.stderr[-3000:]
-        assert "--env.type=" in out.stderr and f"pip install '{DISTRIBUTION}[sim]'" in out.stderr
+        assert "needed by --env.type=" in out.stderr and f"pip install '{DISTRIBUTION}[sim]'" in out.stderr

@@ -32,10 +32,10 @@ class MissingExtra(SystemExit):
 
 def require_extra(extra: str, purpose: str, modules: tuple[str, ...] | None = None) -> None:
     """Raise MissingExtra if `modules` (by default all the extra's) are not all installed; `purpose` says what
-    needs them, e.g. "--env.type=robomimic"."""
+    needs them, e.g. "--env.type=robomimic" or "the scripted experts"."""
     missing = [name for name in modules or EXTRAS[extra] if importlib.util.find_spec(name) is None]
     if missing:
         raise MissingExtra(
-            f"{purpose} needs {', '.join(missing)}, not installed: pip install '{DISTRIBUTION}[{extra}]' "
+            f"{', '.join(missing)} not installed, needed by {purpose}: pip install '{DISTRIBUTION}[{extra}]' "
             f"(from a checkout of the repository: pip install '.[{extra}]')"
         )

@@ -44,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    require_extra("sim", "lerobot-dinov3 convert")
+    require_extra("sim", "the demo converters")
     from lerobot_dinov3.datasets.writer import write_dataset
 
     if args.source_format == "robomimic":

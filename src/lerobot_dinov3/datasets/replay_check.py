@@ -164,7 +164,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    require_extra("sim", "lerobot-dinov3 replay")
+    require_extra("sim", "the replay in the simulator")
     if args.episodes <= 0 or args.image_every <= 0:
         raise UserError(f"--episodes and --image-every must be positive, got {args.episodes}, {args.image_every}")
 

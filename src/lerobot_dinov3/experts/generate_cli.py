@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    require_extra("sim", "lerobot-dinov3 generate")
+    require_extra("sim", "the scripted experts")
     from tqdm import tqdm
 
     from lerobot_dinov3.atomic_output import atomic_output

@@ -183,7 +183,7 @@ def run(args) -> int:
         return print_status(args.status.resolve())
     config = GridConfig.from_args(args)
     launcher = config.jobs.launcher
-    require_extra("study", "lerobot-dinov3 grid", SIM_MODULES)
+    require_extra("study", "the study grid", SIM_MODULES)
     if launcher != "local":
         require_extra("slurm", f"--launcher {launcher}")
     plan = make_plan(config)

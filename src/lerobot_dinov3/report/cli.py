@@ -101,7 +101,7 @@ def write_report(
 
 
 def run(args) -> int:
-    require_extra("study", "lerobot-dinov3 report", ("scipy",) if args.no_plots else ("scipy", "matplotlib"))
+    require_extra("study", "the study report", ("scipy",) if args.no_plots else ("scipy", "matplotlib"))
     if args.readme is not None:
         from lerobot_dinov3.report.results_archive import results_table, update_readme
 
