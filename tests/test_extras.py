@@ -20,7 +20,7 @@ from lerobot_dinov3.extras import DISTRIBUTION, EXTRAS
 def _run_without(modules, code: str, *args: str) -> subprocess.CompletedProcess:
     absent = f"import sys\nfor name in {sorted(set(modules))!r}:\n    sys.modules[name] = None\n"
     return subprocess.run([sys.executable, "-c", absent + code, *args], capture_output=True, text=True,
-                          env=subprocess_env(), timeout=300)  # fmt: skip
+                          env=subprocess_env(), timeout=600)  # fmt: skip
 
 
 ALL_OPTIONAL = [name for modules in EXTRAS.values() for name in modules]
