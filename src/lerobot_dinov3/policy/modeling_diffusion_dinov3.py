@@ -6,8 +6,6 @@ has no hook for it); `DiffusionDinov3Policy` adds the EMA copy, regime-aware opt
 a saved policy without contacting the Hub for encoder weights it is about to overwrite.
 """
 
-from __future__ import annotations
-
 from contextlib import contextmanager
 from pathlib import Path
 
