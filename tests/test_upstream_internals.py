@@ -4,10 +4,9 @@ first; a failure names the internal and the module of ours that relies on it.
 
 | upstream internal | used by | why |
 |---|---|---|
-| LeRobot `DiffusionModel.__init__` skipped (`nn.Module.__init__`), its attributes rebuilt | policy/modeling_diffusion_dinov3.py | LeRobot's constructor builds its own ResNet with no hook for another encoder |
-| LeRobot `modeling_diffusion._make_noise_scheduler(name, **kwargs)` | policy/modeling_diffusion_dinov3.py | the same schedulers as the parent, built the parent's way |
+| LeRobot `DiffusionModel.__init__` builds camera encoders only for `image_features`, sizes the U-Net's conditioning from `robot_state_feature`, their `feature_dim` and `env_state_feature`, and wraps the U-Net in `torch.compile` under `compile_model` | policy/modeling_diffusion_dinov3.py (`_unet_view`) | the constructor is handed the config with the cameras' features counted in the state, so it builds our U-Net and no ResNet |
 | LeRobot `DiffusionModel.compute_loss` calls `self._prepare_global_conditioning(batch)` once and draws noise per row of `batch["action"]` | policy/modeling_diffusion_dinov3.py (`noise_draws_per_observation`) | K draws repeat the actions, not the observations |
-| LeRobot `DiffusionPolicy.__init__` skipped (`PreTrainedPolicy.__init__`), `_queues` set by hand | policy/modeling_diffusion_dinov3.py | as above, one level up |
+| LeRobot `DiffusionPolicy.__init__` builds its model as `self.diffusion = DiffusionModel(config)` and holds it nowhere else | policy/modeling_diffusion_dinov3.py | the constructor runs on the meta device and its model is replaced by ours |
 | `nn.Module._modules["diffusion"]` swapped for the EMA copy at inference | policy/modeling_diffusion_dinov3.py | LeRobot's inference path reads `self.diffusion` |
 | LeRobot `policies.pretrained._build_card_context(cfg, dataset_meta, input_features, output_features)` | policy/model_card.py | LeRobot's card fields without its validation call, which only works against the public Hub |
 | transformers `PretrainedConfig._attn_implementation` | policy/vision_encoders.py, policy/pretrained_encoders.py | switch the ViT's attention kernel after loading |
@@ -40,22 +39,24 @@ import pytest
 
 
 def test_lerobot_diffusion_model_internals():
+    """Where our encoder has LeRobot's feature size (ResNet-18, SpatialSoftmax head, GroupNorm), LeRobot's
+    constructor given the real config and ours given the view build the same model around the encoders."""
+    import torch
     from lerobot.policies.diffusion import modeling_diffusion as md
 
-    assert list(inspect.signature(md._make_noise_scheduler).parameters) == ["name", "kwargs"]
-    # The attributes DiffusionDinov3Model.__init__ rebuilds are all LeRobot's constructor sets.
-    init = inspect.getsource(md.DiffusionModel.__init__)
-    for attribute in (
-        "self.config",
-        "self.rgb_encoder",
-        "self.unet",
-        "self.noise_scheduler",
-        "self.num_inference_steps",
-    ):
-        assert attribute in init, attribute
-    assert init.count("self.") == init.count("self.config") + sum(
-        init.count(a) for a in ("self.rgb_encoder", "self.unet", "self.noise_scheduler", "self.num_inference_steps")
-    ), "DiffusionModel.__init__ sets an attribute diffusion_dinov3 does not"
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Model
+    from policy_helpers import make_config
+
+    config = make_config(vision_encoder="resnet18", encoder_regime="scratch", resnet_pooling="spatial_softmax")
+    with torch.device("meta"):
+        theirs = md.DiffusionModel(config)
+    ours = DiffusionDinov3Model(config)
+    assert list(dict(theirs.named_children())) == list(dict(ours.named_children())) == ["rgb_encoder", "unet"]
+    assert {k: v.shape for k, v in theirs.unet.state_dict().items()} == {
+        k: v.shape for k, v in ours.unet.state_dict().items()
+    }
+    assert theirs.num_inference_steps == ours.num_inference_steps
+    assert dict(theirs.noise_scheduler.config) == dict(ours.noise_scheduler.config)
     loss = inspect.getsource(md.DiffusionModel.compute_loss)
     assert loss.count("self._prepare_global_conditioning(batch)") == 1
     assert "torch.randn(trajectory.shape" in loss and "size=(trajectory.shape[0],)" in loss
@@ -63,11 +64,20 @@ def test_lerobot_diffusion_model_internals():
 
 
 def test_lerobot_diffusion_policy_internals():
+    import torch
     from lerobot.policies.diffusion.modeling_diffusion import DiffusionPolicy
 
-    init = inspect.getsource(DiffusionPolicy.__init__)
-    assert "self._queues = None" in init and "self.diffusion = DiffusionModel(config)" in init
+    from lerobot_dinov3.policy.modeling_diffusion_dinov3 import DiffusionDinov3Model, DiffusionDinov3Policy
+    from policy_helpers import make_config
+
+    assert "self.diffusion = DiffusionModel(config)" in inspect.getsource(DiffusionPolicy.__init__)
     assert "self.diffusion.generate_actions" in inspect.getsource(DiffusionPolicy.predict_action_chunk)
+    policy = DiffusionDinov3Policy(make_config(vision_encoder="resnet18", encoder_regime="scratch", use_ema=False))
+    assert type(policy.diffusion) is DiffusionDinov3Model
+    meta = [
+        name for name, t in [*policy.named_parameters(), *policy.named_buffers()] if t.device == torch.device("meta")
+    ]
+    assert not meta, f"left on the meta device by DiffusionPolicy.__init__: {meta}"
 
 
 def test_lerobot_card_context():

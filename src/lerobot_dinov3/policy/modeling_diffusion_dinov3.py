@@ -1,18 +1,20 @@
 """`diffusion_dinov3`: LeRobot's Diffusion Policy with our camera encoders and Diffusion Policy's EMA.
 
 Everything but the encoder is LeRobot's: the FiLM U-Net, the noise schedulers, the loss, the observation
-and action queues. `DiffusionDinov3Model` only replaces how `rgb_encoder` is built (LeRobot's constructor
-has no hook for it); `DiffusionDinov3Policy` adds the EMA copy, regime-aware optimizer groups, and loads
-a saved policy without contacting the Hub for encoder weights it is about to overwrite.
+and action queues. Both classes are built by LeRobot's own constructors, so whatever a newer LeRobot sets up
+there is inherited; `DiffusionDinov3Model` then puts `make_camera_encoders`' encoders where LeRobot's
+`DiffusionModel` puts its ResNet, and `DiffusionDinov3Policy` adds the EMA copy, regime-aware optimizer
+groups, and loads a saved policy without contacting the Hub for encoder weights it is about to overwrite.
 """
 
+import copy
 from contextlib import contextmanager
 from pathlib import Path
 
 import torch
 from lerobot.configs import PreTrainedConfig
+from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.policies.diffusion import modeling_diffusion as md
-from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_ENV_STATE, OBS_IMAGES, OBS_STATE
 from torch import Tensor, nn
 
@@ -29,32 +31,22 @@ class DiffusionDinov3Model(md.DiffusionModel):
     noise draws per encoded observation in the loss."""
 
     def __init__(self, config: DiffusionDinov3Config, load_encoder_weights: bool = True):
-        nn.Module.__init__(self)
-        self.config = config
-
-        global_cond_dim = config.robot_state_feature.shape[0]
+        """LeRobot's constructor, which has no hook for another encoder, is handed `_unet_view(config)`: the
+        camera features already counted in the state vector it conditions on. It so builds the U-Net for
+        our encoders' features and no ResNet of its own (one per camera, built only to be discarded). Our
+        encoders are built first and registered first, as LeRobot builds and registers its own: seeded
+        weights and the parameter order (a resumed optimizer's state is matched to it) stay as they were."""
+        encoders = []
         if config.image_features:
-            num_cameras = len(config.image_features)
             separate = config.use_separate_rgb_encoder_per_camera
-            encoders = make_camera_encoders(config, num_cameras if separate else 1, load_encoder_weights)
-            self.rgb_encoder = nn.ModuleList(encoders) if separate else encoders[0]
-            global_cond_dim += encoders[0].feature_dim * num_cameras
-        if config.env_state_feature:
-            global_cond_dim += config.env_state_feature.shape[0]
-
-        self.unet = md.DiffusionConditionalUnet1d(config, global_cond_dim=global_cond_dim * config.n_obs_steps)
-
-        self.noise_scheduler = md._make_noise_scheduler(
-            config.noise_scheduler_type,
-            num_train_timesteps=config.num_train_timesteps,
-            beta_start=config.beta_start,
-            beta_end=config.beta_end,
-            beta_schedule=config.beta_schedule,
-            clip_sample=config.clip_sample,
-            clip_sample_range=config.clip_sample_range,
-            prediction_type=config.prediction_type,
-        )
-        self.num_inference_steps = config.num_inference_steps or self.noise_scheduler.config.num_train_timesteps
+            encoders = make_camera_encoders(config, len(config.image_features) if separate else 1, load_encoder_weights)
+        super().__init__(_unet_view(config, encoders[0].feature_dim if encoders else 0))
+        self.config = config
+        if encoders:
+            upstream = dict(self._modules)
+            self._modules.clear()
+            self.rgb_encoder = nn.ModuleList(encoders) if config.use_separate_rgb_encoder_per_camera else encoders[0]
+            self._modules.update(upstream)
         self._conditioning_repeats = 1
 
     def compute_loss(self, batch: dict[str, Tensor]) -> Tensor:
@@ -124,13 +116,15 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
     name = "diffusion_dinov3"
 
     def __init__(self, config: DiffusionDinov3Config, load_encoder_weights: bool | None = None, **kwargs):
-        """`load_encoder_weights=None` reads pretrained encoder weights only for a new policy: when
+        """LeRobot's constructor, with its model replaced by ours. It builds that model by name
+        (`DiffusionModel(config)`), with no hook for another, so it runs on the meta device: the ResNet-18s
+        and U-Net it makes only to be replaced take no memory, no initialisation and no random draws.
+
+        `load_encoder_weights=None` reads pretrained encoder weights only for a new policy: when
         `config.pretrained_path` is set (lerobot-eval, --policy.path, --resume) the checkpoint provides them."""
-        PreTrainedPolicy.__init__(self, config)
-        config.validate_features()
+        with torch.device("meta"):
+            super().__init__(config, **kwargs)
         report_precision(choose_precision(config.precision, config.device))
-        self.config = config
-        self._queues = None
         if load_encoder_weights is None:
             load_encoder_weights = config.pretrained_path is None
         self.diffusion = DiffusionDinov3Model(config, load_encoder_weights=load_encoder_weights)
@@ -139,7 +133,6 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
             compile_diffusion_modules(self.diffusion, config.compile_mode)
             if self.ema is not None:
                 compile_diffusion_modules(self.ema.model, config.compile_mode)
-        self.reset()
 
     # ---- training ------------------------------------------------------------------------------------
 
@@ -221,6 +214,24 @@ class DiffusionDinov3Policy(md.DiffusionPolicy):
             config.dinov3_crop_fit = "truncate"
         kwargs.setdefault("load_encoder_weights", False)
         return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)
+
+
+def _unet_view(config: DiffusionDinov3Config, camera_feature_dim: int) -> DiffusionDinov3Config:
+    """`config` as LeRobot's `DiffusionModel.__init__` is handed it: no cameras, and the state widened by their
+    features, which is how that constructor sizes the U-Net's conditioning (the state, each camera's features
+    and the environment state, per observation step); and no `compile_model`, whose `torch.compile` wrapper
+    would rename the U-Net's weights (the policy compiles in place). A shallow copy, not validated again."""
+    view = copy.copy(config)
+    widened = camera_feature_dim * len(config.image_features)
+    view.input_features = {
+        key: PolicyFeature(ft.type, (ft.shape[0] + widened,))
+        if key == OBS_STATE and ft.type is FeatureType.STATE
+        else ft
+        for key, ft in config.input_features.items()
+        if ft.type is not FeatureType.VISUAL
+    }
+    view.compile_model = False
+    return view
 
 
 def _saved_config(pretrained_name_or_path: str | Path, hub_kwargs: dict) -> dict:
